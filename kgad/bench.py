@@ -45,38 +45,33 @@ def time_raw_substeps(make_env, substeps: int, seed: int = 0) -> float:
 
 
 def time_env_step(make_env, steps: int = ENV_STEPS, seed: int = 0) -> dict[str, float]:
-    """Scripted-grasp ``env.step`` calls, with the stepSimulation calls inside them timed."""
+    """Scripted-grasp ``env.step`` calls, against the stepSimulation calls inside them
+    (``Sim.physics_time`` accumulates exactly those)."""
     env = make_env()
-    sim = env.unwrapped.sim
-    bare = sim._step_simulation
-    inside = [0.0]
-    clock = time.perf_counter
-
-    def timed_step() -> None:
-        t = clock()
-        bare()
-        inside[0] += clock() - t
-
-    sim._step_simulation = timed_step  # the env looks it up at each step
+    base = env.unwrapped
     policy = ScriptedGrasp.for_env(env)
     obs, _ = env.reset(seed=seed)
     policy.reset()
+    clock = time.perf_counter
     wall = 0.0
+    physics = 0.0
     episodes = 0
     for _ in range(steps):
         action = policy(obs)
+        p0 = base.physics_time
         t = clock()
         obs, _, terminated, truncated, _ = env.step(action)
         wall += clock() - t
+        physics += base.physics_time - p0
         if terminated or truncated:
             episodes += 1
             obs, _ = env.reset()
-            policy.reset()
+            policy = ScriptedGrasp.for_env(env)
     env.close()
     return {
         "env_step_ms": 1000 * wall / steps,
-        "physics_ms": 1000 * inside[0] / steps,
-        "overhead": wall / inside[0] - 1.0,
+        "physics_ms": 1000 * physics / steps,
+        "overhead": wall / physics - 1.0,
         "episodes": float(episodes),
     }
 

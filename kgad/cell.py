@@ -19,26 +19,73 @@ from omegaconf import DictConfig, OmegaConf
 from kgad import figures, kg, tracking
 from kgad.algos import EvalResult, TrainResult, evaluate, train_ppo
 from kgad.config import PPOConfig
+from kgad.design import Bound
 from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.success import SuccessConfig
+from kgad.envs.task import DESIGN_CHECKS, TaskThresholds
 from kgad.kg.graph import graph_digest
-from kgad.resolve import Resolution, resolve_design
+from kgad.resolve import Resolution, generic_bounds, resolve_design
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
-def make_env_factory(cfg: DictConfig, res: Resolution) -> partial[GraspEnv]:
-    """A factory of the cell's environment, built from the resolved design only."""
+#: Which reward an environment is built with: the one yardstick that evaluates every cell, or the
+#: reward that trains it.
+EVAL, TRAIN = "eval", "train"
+
+
+@dataclass(frozen=True)
+class RewardSetup:
+    """A reward as the environment takes it: weights, task thresholds, the design cost's ranges."""
+
+    source: str  #: "config" (conf/reward, generic ranges) or "graph" (the graph's reward profile and bounds)
+    reward: RewardConfig
+    thresholds: TaskThresholds
+    cost_ranges: dict[str, Bound]
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "source": self.source,
+            "reward": dataclasses.asdict(self.reward),
+            "thresholds": dataclasses.asdict(self.thresholds),
+            "cost_ranges": {k: b.as_dict() for k, b in self.cost_ranges.items()},
+        }
+
+
+def reward_setup(cfg: DictConfig, res: Resolution, purpose: str) -> RewardSetup:
+    """The reward of the cell's environment for ``purpose`` (:data:`EVAL` or :data:`TRAIN`).
+
+    The evaluation reward never depends on ``kg_prior``: the config's weights (``conf/reward``),
+    the task's thresholds, and the design cost normalised by the generic range of each parameter,
+    so the same design scores the same number in either arm. With kg_prior=on the training
+    reward takes the graph's reward profile (weights, and the design-check facts of the
+    thresholds) and normalises the design cost by the graph's feasible ranges.
+    """
+    if purpose not in (EVAL, TRAIN):
+        raise ValueError(f"purpose={purpose!r}; allowed: {EVAL}, {TRAIN}")
     reward = RewardConfig(**OmegaConf.to_container(cfg.reward, resolve=True))  # type: ignore[arg-type]
-    if cfg.kg_prior.enabled:
-        reward = graph_reward(reward, kg.reward_weights(kg.load_graph(cfg.kg_prior.graph), cfg.task.object))
+    thresholds = TaskThresholds(**OmegaConf.to_container(cfg.task.thresholds, resolve=True))  # type: ignore[arg-type]
+    generic = generic_bounds(OmegaConf.to_container(cfg.generic), res.design)  # type: ignore[arg-type]
+    if purpose == TRAIN and cfg.kg_prior.enabled:
+        weights = kg.reward_weights(kg.load_graph(cfg.kg_prior.graph), cfg.task.object)
+        reward, thresholds = graph_reward(reward, thresholds, weights)
+        return RewardSetup("graph", reward, thresholds, dict(res.bounds))
+    return RewardSetup("config", reward, thresholds, generic)
+
+
+def make_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> partial[GraspEnv]:
+    """A factory of the cell's environment, built from the resolved cell only, with the reward
+    for ``purpose`` (:func:`reward_setup`)."""
+    setup = reward_setup(cfg, res, purpose)
     return partial(
         GraspEnv,
         task=cfg.task.name,
         design=res.design,
         object_spec=res.spec,
-        bounds=res.bounds,
-        reward=reward,
+        facts=res.facts,
+        cost_ranges=setup.cost_ranges,
+        reward=setup.reward,
+        thresholds=setup.thresholds,
         success=SuccessConfig(**OmegaConf.to_container(cfg.success, resolve=True)),  # type: ignore[arg-type]
         area=tuple(cfg.task.area),
         lift_height=cfg.task.lift_height,
@@ -48,17 +95,28 @@ def make_env_factory(cfg: DictConfig, res: Resolution) -> partial[GraspEnv]:
     )
 
 
-def graph_reward(reward: RewardConfig, weights: dict[str, float]) -> RewardConfig:
-    """The reward config with the graph's weights (kg_prior=on) in place of the config's."""
-    fields = {f.name: f.type for f in dataclasses.fields(reward)}
-    unknown = sorted(set(weights) - set(fields))
+def graph_reward(
+    reward: RewardConfig, thresholds: TaskThresholds, weights: dict[str, float]
+) -> tuple[RewardConfig, TaskThresholds]:
+    """The reward weights and design-check facts with the graph's profile (kg_prior=on) in place
+    of the config's. A profile may set reward weights and the thresholds' :data:`DESIGN_CHECKS`
+    (which only the design-only terms read), never an event threshold: the task stays the same."""
+    reward_fields = {f.name for f in dataclasses.fields(reward)}
+    allowed = reward_fields | set(DESIGN_CHECKS)
+    unknown = sorted(set(weights) - allowed)
     if unknown:
         raise kg.GraphError(
-            f"the graph's reward profile names {', '.join(unknown)}, which the reward does not have; "
-            f"allowed: {', '.join(sorted(fields))}"
+            f"the graph's reward profile names {', '.join(unknown)}, which the training reward may not set; "
+            f"allowed: {', '.join(sorted(allowed))}"
         )
-    typed: dict[str, Any] = {k: int(v) if isinstance(getattr(reward, k), int) else float(v) for k, v in weights.items()}
-    return dataclasses.replace(reward, **typed)
+
+    def typed(obj: Any, keys: set[str]) -> dict[str, Any]:
+        return {k: int(v) if isinstance(getattr(obj, k), int) else float(v) for k, v in weights.items() if k in keys}
+
+    return (
+        dataclasses.replace(reward, **typed(reward, reward_fields)),
+        dataclasses.replace(thresholds, **typed(thresholds, set(DESIGN_CHECKS))),
+    )
 
 
 def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int) -> Path:
@@ -137,8 +195,12 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
         run.set_tags({"value": swept_value, "swept_value": swept_value})
 
         np.random.seed(cfg.seed)
-        make_env = make_env_factory(cfg, res)
-        run.log_json(dataclasses.asdict(make_env.keywords["reward"]), "reward.json")
+        train_setup, eval_setup = reward_setup(cfg, res, TRAIN), reward_setup(cfg, res, EVAL)
+        run.set_tags({"train_reward": train_setup.source, "eval_reward": eval_setup.source})
+        run.log_json(train_setup.as_dict(), "train_reward.json")
+        run.log_json(eval_setup.as_dict(), "eval_reward.json")
+        make_env = make_env_factory(cfg, res, TRAIN)
+        make_eval_env = make_env_factory(cfg, res, EVAL)
         algo_cfg = PPOConfig(**OmegaConf.to_container(cfg.algo, resolve=True))  # type: ignore[arg-type]
         trained = train_ppo(
             make_env,
@@ -151,15 +213,12 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
         run.log_series((name, value, step) for name, pts in trained.curves.items() for step, value in pts)
 
         result = evaluate(
-            make_env, trained.actor, episodes=cfg.budget.eval_episodes, grasps=cfg.budget.eval_grasps, seed=cfg.seed
+            make_eval_env, trained.actor, episodes=cfg.budget.eval_episodes, grasps=cfg.budget.eval_grasps, seed=cfg.seed
         )
         wall = time.perf_counter() - start
         run.log_metrics(
             {
-                "eval/avg_reward": result.avg_reward,
-                "eval/std_reward": result.std_reward,
-                "eval/success_rate": result.success_rate,
-                "eval/lift_rate": result.lift_rate,
+                **result.metrics(),
                 "time/train_s": trained.wall_time,
                 "time/physics_train_s": trained.physics_time,
                 "time/learn_s": trained.learn_time,
@@ -171,7 +230,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
         png = figures.reward_curve(trained.curves, run.artifact_dir / "reward_curve.png", run_name)
         run.log_file(png)
         if cfg.sim.gif:
-            run.log_file(record_grasp(make_env, trained.actor, run.artifact_dir / "grasp.gif", cfg.seed))
+            run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / "grasp.gif", cfg.seed))
         torch.save(trained.actor.state_dict(), run.artifact_dir / "policy.pt")
         run.log_file(run.artifact_dir / "policy.pt")
         outcome = CellOutcome(res, trained, result, run.run_id, time.perf_counter() - start, run.logging_time)
@@ -201,7 +260,10 @@ def print_summary(cfg: DictConfig, out: CellOutcome) -> None:
     other = max(0.0, out.wall_time - physics - learning - out.logging_time)
     lines += [
         f"evaluation: avg reward {ev.avg_reward:.3f} (std {ev.std_reward:.3f}) over {cfg.budget.eval_episodes} "
-        f"episodes x {cfg.budget.eval_grasps} grasps; success rate {ev.success_rate:.2%}; lift rate {ev.lift_rate:.2%}",
+        f"episodes x {cfg.budget.eval_grasps} grasps (the config's reward, generic design-cost ranges) = "
+        f"task {ev.task_reward:.3f} + design {ev.design_cost:.3f} + action {ev.action_cost:.3f}; "
+        f"success rate {ev.success_rate:.2%}; lift rate {ev.lift_rate:.2%}; damage rate {ev.damage_rate:.2%}; "
+        f"slip rate {ev.slip_rate:.2%}; mean peak force {ev.peak_force:.1f} N",
         f"wall time {out.wall_time:.1f} s = simulation {physics:.1f} s + learning {learning:.1f} s + "
         f"logging {out.logging_time:.1f} s + env/policy/TorchRL overhead {other:.1f} s "
         f"({tr.frames} training frames)",

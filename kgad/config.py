@@ -17,6 +17,7 @@ from omegaconf import MISSING, OmegaConf
 
 from kgad.envs.reward import RewardConfig
 from kgad.envs.success import SuccessConfig
+from kgad.envs.task import TaskThresholds
 
 #: The repository's ``conf/`` folder, found from the package so ``python -m kgad.run`` works anywhere.
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
@@ -32,6 +33,8 @@ class TaskConfig:
     area: list[float] = field(default_factory=lambda: [-0.03, 0.03, -0.03, 0.03])
     lift_height: float = 0.10  #: vertical lift before the move [m].
     move_distance: float = 0.10  #: horizontal move along the robot's forward (+x) direction [m].
+    #: event thresholds and design-check facts (schema: kgad.envs.task.TaskThresholds).
+    thresholds: Any = MISSING
 
 
 @dataclass
@@ -145,7 +148,7 @@ class Config:
     generic: GenericConfig = field(default_factory=GenericConfig)
     kg_prior: KGPriorConfig = field(default_factory=KGPriorConfig)
     budget: BudgetConfig = field(default_factory=BudgetConfig)
-    reward: Any = MISSING  #: reward weights and thresholds (schema: kgad.envs.reward.RewardConfig).
+    reward: Any = MISSING  #: reward weights (schema: kgad.envs.reward.RewardConfig); the evaluation yardstick.
     success: Any = MISSING  #: success thresholds (schema: kgad.envs.success.SuccessConfig).
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     sim: SimConfig = field(default_factory=SimConfig)
@@ -165,7 +168,7 @@ def register_configs() -> None:
     cs.store(group="schema", name="budget", node=BudgetConfig)
     cs.store(group="schema", name="tracking", node=TrackingConfig)
     # The env's configs are frozen dataclasses (values); their schema nodes must stay writable.
-    for name, schema in (("reward", RewardConfig), ("success", SuccessConfig)):
+    for name, schema in (("reward", RewardConfig), ("success", SuccessConfig), ("thresholds", TaskThresholds)):
         node = OmegaConf.structured(schema)
         OmegaConf.set_readonly(node, False)
         cs.store(group="schema", name=name, node=node)

@@ -7,6 +7,7 @@ it. Nothing here reads a config or imports torch or pybullet.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Literal
 
@@ -44,14 +45,45 @@ class Design:
     def __post_init__(self) -> None:
         for name in (*PARAMETERS, "finger_width", "finger_thickness", "finger_density"):
             value = getattr(self, name)
-            if not isinstance(value, int | float) or not value > 0:
-                raise ValueError(f"design.{name}={value!r} is not allowed: it must be a positive number")
+            if not isinstance(value, int | float) or not math.isfinite(value) or not value > 0:
+                raise ValueError(f"design.{name}={value!r} is not allowed: it must be a positive finite number")
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
     def replace(self, **changes: float) -> Design:
         return Design(**{**self.as_dict(), **changes})
+
+
+@dataclass(frozen=True)
+class GripperFacts:
+    """Facts of the gripper hardware that the simulation and the design cost need, beyond the
+    :class:`Design`. They come from the knowledge graph's gripper node in both arms of an
+    ablation (they describe the hardware being simulated, not knowledge that guides the design).
+
+    Attributes:
+        finger_modulus: elastic modulus E of the finger material [Pa].
+        deflection_tolerance: largest admissible finger tip deflection [m].
+        closing_speed: speed of each finger when the screw drive closes or opens [m/s].
+        pad_stiffness: normal stiffness of one finger's pad, E_pad A / t_pad [N/m], or None for a
+            rigid pad (then the finger's beam stiffness alone is its compliance).
+    """
+
+    finger_modulus: float
+    deflection_tolerance: float
+    closing_speed: float
+    pad_stiffness: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("finger_modulus", "deflection_tolerance", "closing_speed", "pad_stiffness"):
+            value = getattr(self, name)
+            if value is None and name == "pad_stiffness":
+                continue
+            if not isinstance(value, int | float) or not math.isfinite(value) or not value > 0:
+                raise ValueError(f"gripper fact {name}={value!r} is not allowed: it must be a positive number")
+
+    def as_dict(self) -> dict[str, float | None]:
+        return asdict(self)
 
 
 Shape = Literal["box", "ellipsoid", "cylinder", "gear"]

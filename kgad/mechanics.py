@@ -181,3 +181,34 @@ def max_force_for_pressure(damage_pressure: float, radius: float, e_star: float)
     pressure stays within ``damage_pressure``. From p0^3 = 6 Fn E*^2 / (pi^3 R^2):
     F <= 2 pi^3 R^2 p^3 / (6 E*^2)  [N]."""
     return 2.0 * math.pi**3 * radius**2 * damage_pressure**3 / (6.0 * e_star**2)
+
+
+def series_stiffness(*stiffnesses: float) -> float:
+    """Stiffness of springs in series: 1 / sum(1 / k_i)  [N/m]."""
+    if not stiffnesses or any(k <= 0 for k in stiffnesses):
+        raise ValueError(f"stiffnesses={stiffnesses!r} must be positive")
+    return 1.0 / sum(1.0 / k for k in stiffnesses)
+
+
+def pad_stiffness(elastic_modulus: float, area: float, thickness: float) -> float:
+    """Normal stiffness of an elastic pad layer pressed over ``area``: k = E A / t  [N/m]."""
+    return elastic_modulus * area / thickness
+
+
+def finger_stiffness(
+    elastic_modulus: float, width: float, thickness: float, length: float, pad: float | None = None
+) -> float:
+    """A finger's stiffness at its pad: the cantilever 3 E I / L^3 in series with the pad (if any)."""
+    beam = cantilever_stiffness(elastic_modulus, width, thickness, length)
+    return beam if pad is None else series_stiffness(beam, pad)
+
+
+def finger_mass(density: float, length: float, width: float, thickness: float) -> float:
+    """Mass of one rectangular finger: rho L b h  [kg]."""
+    return density * length * width * thickness
+
+
+def closing_time(stroke: float, object_width: float, speed: float) -> float:
+    """Time for both fingers, each moving at ``speed``, to close from the full stroke onto an
+    object of ``object_width``: (S - w) / (2 v)  [s] (0 when the object does not fit)."""
+    return max(stroke - object_width, 0.0) / (2.0 * speed)

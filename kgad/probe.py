@@ -5,6 +5,14 @@ design and prints one JSON object as the last line of stdout; logs go to stderr.
 engineer checks a design in seconds, and how the tests check the physics. Any Hydra override of
 the project's config applies (``task=``, ``design.*``, ``kg_prior=``, ``sim.arm=``, ``reward.*``,
 ``seed=``). A design outside its feasible range is simulated anyway, and reported as infeasible.
+The grasp is scored with the evaluation yardstick (the config's reward, generic design-cost
+ranges), whatever ``kg_prior`` is.
+
+The JSON holds the design and its sources, ``reward`` and its ``reward_terms``, ``task_reward``
+(the task terms: what the grasp achieved) and ``design_cost`` (the design-only terms), the
+events (success, lifted, damaged, ...), ``peak_force``, ``tip_deflection`` (the fingers' beam
+bending while grasped [m]), ``contact_at_reset`` and ``steps_to_grasp`` (null: never grasped).
+Every number is finite; a non-finite design value is refused (exit 2).
 """
 
 from __future__ import annotations
@@ -39,8 +47,9 @@ def probe(overrides: list[str]) -> dict[str, Any]:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from kgad.cell import make_env_factory, resolve_cell
+    from kgad.cell import EVAL, make_env_factory, resolve_cell
     from kgad.config import CONF_DIR, register_configs
+    from kgad.envs.reward import DESIGN_TERMS, TASK_TERMS
     from kgad.envs.scripted import ScriptedGrasp
     from kgad.resolve import violations
 
@@ -49,7 +58,7 @@ def probe(overrides: list[str]) -> dict[str, Any]:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=[f"budget.max_episode_steps={PROBE_STEPS}", *overrides])
     res = resolve_cell(cfg, strict=False)
-    env = make_env_factory(cfg, res)()
+    env = make_env_factory(cfg, res, EVAL)()
     try:
         policy = ScriptedGrasp.for_env(env)
         obs, info = env.reset(seed=int(cfg.seed))
@@ -79,13 +88,16 @@ def probe(overrides: list[str]) -> dict[str, Any]:
         "steps": steps,
         "reward": reward,
         "reward_terms": totals,
+        "task_reward": sum(totals[n] for n in TASK_TERMS),
+        "design_cost": sum(totals[n] for n in DESIGN_TERMS),
     }
     for key, value in info.items():
         if key == "feasible":  # the env's geometric wrap check; "feasible" above is the whole design's
             key = "geometric_feasible"
-        if key != "reward_terms" and isinstance(value, bool | int | float):
-            report[key] = value if isinstance(value, bool) else float(value)
+        if key != "reward_terms" and isinstance(value, bool | int | float | str):
+            report[key] = value if isinstance(value, bool | str) else float(value)
     report["feasible"] = bool(report["feasible"] and report.get("geometric_feasible", True))
+    report["steps_to_grasp"] = int(info["steps_to_grasp"]) or None
     return report
 
 
@@ -100,7 +112,7 @@ def main(argv: list[str]) -> int:
         cause = f" ({err.__cause__})" if err.__cause__ else ""
         print(f"kgad.probe: {type(err).__name__}: {err}{cause}", file=sys.stderr)
         return 2
-    print(json.dumps(report, sort_keys=True), flush=True)
+    print(json.dumps(report, sort_keys=True, allow_nan=False), flush=True)
     return 0
 
 

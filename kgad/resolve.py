@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from kgad import kg
-from kgad.design import PARAMETERS, Bound, Design, ObjectSpec
+from kgad.design import PARAMETERS, Bound, Design, GripperFacts, ObjectSpec
 
 
 class DesignError(ValueError):
@@ -28,6 +28,7 @@ class Resolution:
     bounds: dict[str, Bound]  #: each parameter's feasible range given the others of `design`.
     swept: str  #: the parameter this cell varies.
     spec: ObjectSpec  #: the task's object as the graph describes it.
+    facts: GripperFacts  #: the gripper hardware's facts from the graph (the same in both arms).
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -35,6 +36,7 @@ class Resolution:
             "sources": dict(self.sources),
             "swept": self.swept,
             "object": self.spec.id,
+            "gripper_facts": self.facts.as_dict(),
             "bounds": {name: b.as_dict() for name, b in self.bounds.items()},
         }
 
@@ -104,6 +106,7 @@ def resolve_design(
             **{name: float(generic[name]["default"]) for name in PARAMETERS},
             finger_width=consts["finger_width"],
             finger_thickness=consts["finger_thickness"],
+            finger_density=consts.get("finger_density", Design.finger_density),
         )
         sources = dict.fromkeys(PARAMETERS, "default")
     design = base.replace(**pins)
@@ -127,7 +130,8 @@ def resolve_design(
         # The swept value first, then every other parameter, against its range given the rest.
         for name in (swept, *[p for p in PARAMETERS if p != swept]):
             _check(bounds[name], getattr(design, name))
-    return Resolution(design=design, sources=sources, bounds=bounds, swept=swept, spec=obj)
+    facts = kg.gripper_facts(graph, task)
+    return Resolution(design=design, sources=sources, bounds=bounds, swept=swept, spec=obj, facts=facts)
 
 
 def violations(res: Resolution) -> list[str]:

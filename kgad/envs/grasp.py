@@ -7,8 +7,18 @@ yaw 0 the jaws close along world y. The object (from the :class:`~kgad.design.Ob
 of the shapes of :mod:`kgad.sim.objects`) rests on a table whose top is at
 :data:`kgad.sim.bullet.TABLE_TOP`, at a random position inside ``area`` around the nominal
 position ``(0.55, 0.0)`` and a random yaw in ``[-yaw_range, yaw_range]``. At reset the robot is
-put (by state resets, no simulation) in the pre-grasp pose: TCP above the centre of the area,
-0.06 m above the grasp height, wrist yaw 0, fingers open.
+put (by state resets, no simulation) in the pre-grasp pose: TCP above the centre of the area
+with the fingertips :data:`PREGRASP_MARGIN` above the object's top, wrist yaw 0, fingers open;
+the env checks that no part of the gripper touches the object then (else it raises).
+
+Nothing here depends on the design except the gripper itself: where the TCP goes (the grasp
+height included) is the policy's choice. The palm collides with the object's top and the
+fingertips with the table; each finger is compliant (:mod:`kgad.sim.bullet`) and closes at the
+gripper's closing speed.
+
+The env is composed the panda-gym way: the robot (:func:`kgad.sim.bullet.make_robot`, the
+gripper on the KUKA or floating), the task (:class:`kgad.envs.task.GraspTask`: scene, episode
+state, events, success, damage) and the reward (:mod:`kgad.envs.reward`).
 
 Control at 20 Hz: one ``step`` = one robot command (one IK solve for the KUKA) + 12 physics
 steps of 1/240 s, the command interpolated linearly over the 12 substeps.
@@ -37,9 +47,10 @@ Task target: the place target is the fixed point ``move_distance`` in front (+x)
 centre, on the table; it is the same in every episode so a memoryless policy can learn it from the
 absolute positions it observes.
 
-Episode events, in order: *aligned* (TCP over the object, jaws aligned), *grasped* (both fingers
-on the object for ``contact_stable_steps``), *lifted* (held at ``lift_height`` within
-``RewardConfig.lift_tolerance``), *moved* (held within ``place_tolerance`` of the target at height:
+Episode events (thresholds: :class:`kgad.envs.task.TaskThresholds`), in order: *aligned* (TCP
+over the object, jaws aligned), *grasped* (both fingers on the object for
+``contact_stable_steps``), *lifted* (held at ``lift_height`` within ``lift_tolerance``), *moved*
+(held within ``place_tolerance`` of the target at height:
 the end of the carry), *placed* (resting on the table within ``place_tolerance`` of the target,
 both fingers off it, the grip command open, slower than ``place_speed``). The episode
 terminates when placed, when the object is damaged, when it falls off the table, or when it is
@@ -47,24 +58,28 @@ dropped after the lift (no finger contact for 3 steps before the end of the carr
 after ``max_episode_steps``. ``info["success"]`` is placed *and* the
 :class:`~kgad.envs.success.SuccessConfig` criteria (slip, rotation, impact, tilt, no damage).
 
-``info`` (every value a plain float or bool, plus ``reward_terms``): success, lifted, moved,
-placed, grasped, aligned, dropped, damage (alias damaged), feasible, object_height, grip_force
-(total normal force of both jaws now), peak_force (its episode maximum), peak_pressure (Hertz
-peak pressure of the stronger jaw, episode maximum; 0 without a contact model), slip, rotation,
-impact, tilt, slip_ok, rotation_ok, impact_ok, tilt_ok, damage_ok, and reward_terms (every term
-of :data:`kgad.envs.reward.TERM_NAMES`; the reward is their sum).
+``info`` (every value a plain float, int or bool, plus ``phase`` and ``reward_terms``): success,
+lifted, moved, placed, grasped, aligned, dropped, damage (alias damaged), feasible,
+contact_at_reset (always False: a reset with contact raises), object_height, grip_force (total
+normal force of both jaws now), peak_force (episode maximum of the total contact force of the
+gripper, palm included, on the object), peak_pressure (Hertz peak pressure of the stronger jaw,
+episode maximum; 0 without a contact model), tip_deflection (the fingers' mean beam deflection
+while grasped [m]; 0 before), steps_to_grasp (the step at which the grasp first became stable;
+0: not yet), slip, rotation, impact, tilt, slip_ok, rotation_ok, impact_ok, tilt_ok, damage_ok,
+phase (approach, grasped, lifted, carried, placed or damaged) and reward_terms (every term of
+:data:`kgad.envs.reward.TERM_NAMES`; the reward is their sum).
 """
 
 from __future__ import annotations
 
 import math
-import time
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from kgad.design import Bound, Design, ObjectSpec
+from kgad.design import Bound, Design, GripperFacts, ObjectSpec
 from kgad.envs.reward import (
     RewardConfig,
     constraint_penalty,
@@ -76,15 +91,13 @@ from kgad.envs.reward import (
     zero_terms,
 )
 from kgad.envs.success import SuccessConfig
-from kgad.mechanics import hertz_peak_pressure
+from kgad.envs.task import GraspTask, TaskThresholds
 from kgad.sim import frames
-from kgad.sim.bullet import TABLE_TOP, SceneObject, Sim, add_table, make_robot, on_table
-from kgad.sim.objects import jaw_alignment, wrap_angle, yaw_error
+from kgad.sim.bullet import TABLE_TOP, Sim, make_robot
+from kgad.sim.objects import wrap_angle
 
-#: Nominal object position (x, y) on the table [m].
-NOMINAL_XY = (0.55, 0.0)
-#: Pre-grasp height above the grasp height [m].
-PREGRASP_HEIGHT = 0.06
+#: Fingertips above the object's top in the pre-grasp pose [m].
+PREGRASP_MARGIN = 0.03
 #: Largest TCP target displacement per control step [m].
 MAX_DELTA = 0.01
 #: Largest wrist yaw change per control step [rad].
@@ -93,31 +106,43 @@ MAX_YAW_DELTA = 0.1
 YAW_LIMIT = 0.5 * math.pi
 #: Physics steps per control step (20 Hz at 1/240 s).
 SUBSTEPS = 12
-#: Control steps without any finger contact after which a lifted object counts as dropped.
-DROP_STEPS = 3
-#: Lowest fingertip height above the table at the grasp [m].
-MIN_TIP_HEIGHT = 0.008
-#: Distance from the palm down to the object's top at the grasp [m]. Task geometry: the same with
-#: and without the graph (the reward's ``safety_distance``, which kg_prior=on takes from the graph,
-#: only scores geometric feasibility), so an on/off ablation grasps at the same height.
-GRASP_CLEARANCE = 0.005
 
 OBS_DIM = 15
 ACTION_DIM = 5
 
 
 class GraspEnv(gym.Env):
-    """Grasp-lift-move-place with a parameterised two-finger gripper. See the module docstring."""
+    """Grasp-lift-move-place with a parameterised two-finger gripper. See the module docstring.
+
+    Args:
+        task: the task's name (for messages and tags).
+        design: the gripper design.
+        object_spec: the object.
+        facts: the gripper's hardware facts (compliance, closing speed, deflection tolerance).
+        cost_ranges: the reference range of each design parameter that the design cost
+            normalises by (:func:`kgad.envs.reward.design_cost`); empty: no design cost.
+        reward: the reward's weights.
+        thresholds: the task's event thresholds and design-check facts.
+        success: the clean-handling criteria.
+        area, lift_height, move_distance, yaw_range: the task geometry (:class:`GraspTask`).
+        max_episode_steps: control steps before truncation.
+        render_mode: None, "rgb_array" or "human".
+        arm: "kuka" or "floating".
+    """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
 
     def __init__(
         self,
         task: str = "cube",
-        design: Design | None = None,
-        object_spec: ObjectSpec | None = None,
-        bounds: dict[str, Bound] | None = None,
+        *,
+        design: Design,
+        object_spec: ObjectSpec,
+        facts: GripperFacts,
+        cost_ranges: Mapping[str, Bound] | None = None,
         reward: RewardConfig | None = None,
+        thresholds: TaskThresholds | None = None,
+        success: SuccessConfig | None = None,
         area: tuple[float, float, float, float] = (-0.03, 0.03, -0.03, 0.03),
         lift_height: float = 0.10,
         move_distance: float = 0.10,
@@ -125,63 +150,49 @@ class GraspEnv(gym.Env):
         render_mode: str | None = None,
         yaw_range: float = 0.15,
         arm: str = "kuka",
-        success: SuccessConfig | None = None,
     ) -> None:
         super().__init__()
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is not supported; supported: rgb_array, human or None")
-        if design is None or object_spec is None or bounds is None:
-            from kgad.kg import design_bounds, load_graph, recommend
-            from kgad.kg import object_spec as graph_object_spec
-
-            graph = load_graph()
-            if object_spec is None:
-                object_spec = graph_object_spec(graph, task)
-            if design is None:
-                design = recommend(graph, task)
-            if bounds is None:
-                bounds = design_bounds(graph, task, design)
-        self.task = task
-        self.design: Design = design
-        self.object_spec: ObjectSpec = object_spec
-        self.bounds: dict[str, Bound] = dict(bounds)
-        self.reward_config: RewardConfig = reward or RewardConfig()
-        self.success_config: SuccessConfig = success or SuccessConfig()
-        self.area = tuple(float(v) for v in area)
-        if self.area[0] > self.area[1] or self.area[2] > self.area[3]:
-            raise ValueError(f"area={area!r} must be (xmin, xmax, ymin, ymax) with min <= max")
-        self.lift_height = float(lift_height)
-        self.move_distance = float(move_distance)
+        self.task_name = task
+        self.design = design
+        self.object_spec = object_spec
+        self.facts = facts
+        self.cost_ranges: dict[str, Bound] = dict(cost_ranges or {})
+        self.reward_config = reward or RewardConfig()
+        self.thresholds = thresholds or TaskThresholds()
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
-        self.yaw_range = float(yaw_range)
         self.arm = arm
         self.max_delta = MAX_DELTA
         self.max_yaw_delta = MAX_YAW_DELTA
 
-        # -- world ----------------------------------------------------------------------------
+        # -- world: the robot and the task ----------------------------------------------------
         self.sim = Sim(substeps=SUBSTEPS, gui=render_mode == "human")
-        self.table = add_table(self.sim)
-        self.robot = make_robot(self.sim, design, arm)
-        self.object = SceneObject(self.sim, object_spec)
-        #: (period, phase) of the aligned relative yaws, see kgad.sim.objects.jaw_alignment
-        self.alignment = jaw_alignment(object_spec)
+        self.robot = make_robot(self.sim, design, facts, arm)
+        self.task = GraspTask(
+            self.sim,
+            object_spec,
+            self.thresholds,
+            success or SuccessConfig(),
+            tuple(float(v) for v in area),  # type: ignore[arg-type]
+            lift_height,
+            move_distance,
+            yaw_range,
+            self.reward_config.approach_yaw_weight,
+        )
+        self.object = self.task.object
+        self.lift_height = self.task.lift_height
+        self.place_target = self.task.place_target
+        self.alignment = self.task.alignment
 
-        # -- geometry of the task -------------------------------------------------------------
-        cfg = self.reward_config
-        geo = self.robot.geometry
-        top = TABLE_TOP + object_spec.height
-        tip_z = max(TABLE_TOP + MIN_TIP_HEIGHT, top + GRASP_CLEARANCE - design.length)
-        self.grasp_z = tip_z + geo["tcp_above_tip"]
-        #: TCP height at the grasp relative to the object's centre [m]
-        self.grasp_offset = self.grasp_z - self.object.rest_z
-        cx = NOMINAL_XY[0] + 0.5 * (self.area[0] + self.area[1])
-        cy = NOMINAL_XY[1] + 0.5 * (self.area[2] + self.area[3])
-        self.pregrasp = np.array([cx, cy, self.grasp_z + PREGRASP_HEIGHT])
-        self.place_target = np.array([cx + self.move_distance, cy, self.object.rest_z])
-        z_min = TABLE_TOP + geo["tcp_above_tip"] + 0.003
+        # -- geometry: the pre-grasp pose follows from the design and the object --------------
+        self.tcp_above_tip = self.robot.geometry["tcp_above_tip"]
+        cx, cy = self.task.centre
+        self.pregrasp = np.array([cx, cy, self.task.top + PREGRASP_MARGIN + self.tcp_above_tip])
+        z_min = TABLE_TOP + self.tcp_above_tip + 0.003
         self._ws_low = np.array([cx - 0.15, cy - 0.15, z_min])
-        self._ws_high = np.array([cx + self.move_distance + 0.15, cy + 0.15, TABLE_TOP + 0.45])
+        self._ws_high = np.array([cx + self.task.move_distance + 0.15, cy + 0.15, TABLE_TOP + 0.45])
         self.robot.reset_pose(self.pregrasp.tolist(), 0.0)
 
         # -- spaces ---------------------------------------------------------------------------
@@ -192,68 +203,99 @@ class GraspEnv(gym.Env):
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self._obs_low, self._obs_high = low, high
 
-        # -- per-episode constants of the reward ------------------------------------------------
-        self.feasible, self.required_stroke, self.required_length = geometric_feasibility(
-            design, object_spec, cfg
-        )
-        self._episode_terms = (
+        # -- the design-only reward terms, paid on the first step of each episode -------------
+        cfg, th = self.reward_config, self.thresholds
+        self.feasible, self.required_stroke, self.required_length = geometric_feasibility(design, object_spec, th)
+        self.episode_terms = (
             feasibility_term(self.feasible, cfg),
-            design_cost(design, self.bounds, cfg),
-            constraint_penalty(design, object_spec, cfg),
+            design_cost(design, facts, self.cost_ranges, cfg) if self.cost_ranges else 0.0,
+            constraint_penalty(design, object_spec, th, cfg),
         )
-        self._contact = object_spec.contact  # the Hertz model of pad and object, or None
         self._target = self.pregrasp.copy()
         self._yaw_target = 0.0
-        self._reset_counters()
+        self._closing = False
+        self._potential = (0.0, 0.0, 0.0)
+        self._forces = (0.0, 0.0, 0.0)
         self._has_reset = False
 
-    # ------------------------------------------------------------------------------------------
     @property
     def physics_time(self) -> float:
-        """Cumulative wall time spent in the physics substep loops [s]; never reset."""
+        """Cumulative wall time spent in the physics engine's stepSimulation calls [s]; never reset."""
         return self.sim.physics_time
-
-    def _reset_counters(self) -> None:
-        self._steps = 0
-        self._contact_steps = 0
-        self._no_contact_steps = 0
-        self._potential = (0.0, 0.0, 0.0)  # shaping potential of the last state (reset: no contact)
-        self._stable = False
-        self._stable_paid = False
-        self._aligned = False
-        self._lifted = False
-        self._moved = False
-        self._placed = False
-        self._success = False
-        self._damaged = False
-        self._touched_down = False
-        self._d0 = self.move_distance
-        self._ref: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None = None
-        self._slip = 0.0
-        self._rotation = 0.0
-        self._impact = 0.0
-        self._down_speed = 0.0
-        self._tilt = 0.0
-        self._peak_force = 0.0
-        self._peak_pressure = 0.0
-        self._checks = dict.fromkeys(("slip_ok", "rotation_ok", "impact_ok", "tilt_ok", "damage_ok"), False)
-        self._forces = (0.0, 0.0)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        rng = self.np_random
-        x = NOMINAL_XY[0] + rng.uniform(self.area[0], self.area[1])
-        y = NOMINAL_XY[1] + rng.uniform(self.area[2], self.area[3])
-        yaw = rng.uniform(-self.yaw_range, self.yaw_range)
         self.robot.reset_pose(self.pregrasp.tolist(), 0.0)
-        self.object.spawn(x, y, yaw)
+        self.task.reset(self.np_random)
+        if self.robot.touches(self.object.uid):
+            raise RuntimeError(
+                f"the gripper touches the {self.task_name} object right after reset (seed={seed}, "
+                f"design={self.design}): the pre-grasp pose must leave it free"
+            )
         self._target = self.pregrasp.copy()
         self._yaw_target = 0.0
-        self._reset_counters()
-        self._d0 = max(math.hypot(x - self.place_target[0], y - self.place_target[1]), 1e-6)
+        self._closing = False
+        self._potential = (0.0, 0.0, 0.0)
         self._has_reset = True
         obs = self._observe()
         return obs, self._info(zero_terms(), obs, False)
+
+    def step(self, action):
+        if not self._has_reset:
+            raise RuntimeError("GraspEnv.step() called before reset()")
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(ACTION_DIM), -1.0, 1.0)
+        self._command(a)
+        self.sim.step(hook=self.robot.substep)
+        obs = self._observe()
+        events = self.task.update(
+            obs, self._tcp_pose, self._obj_pose, self._forces, self._tip(obs), self.robot.tip_deflection, self._closing
+        )
+        terms = self._reward(events, a)
+        terminated = bool(self.task.terminated or events.dropped)
+        truncated = bool(not terminated and self.task.state.steps >= self.max_episode_steps)
+        return obs, float(sum(terms.values())), terminated, truncated, self._info(terms, obs, events.dropped)
+
+    # -- the parts of a step -----------------------------------------------------------------------
+    def _command(self, a: np.ndarray) -> None:
+        """The TCP target moves by the action (clipped to the workspace); the grip closes on a[4] > 0."""
+        target = self._target
+        target += a[:3] * self.max_delta
+        np.clip(target, self._ws_low, self._ws_high, out=target)
+        self._yaw_target = min(max(self._yaw_target + float(a[3]) * self.max_yaw_delta, -YAW_LIMIT), YAW_LIMIT)
+        self.robot.command(target.tolist(), self._yaw_target)
+        self._closing = bool(a[4] > 0.0)
+        self.robot.grip(self._closing)
+
+    def _tip(self, obs: np.ndarray) -> tuple[float, float, float]:
+        """The fingertips' centre: straight below the TCP (the gripper points down)."""
+        return (float(obs[0]), float(obs[1]), float(obs[2]) - self.tcp_above_tip)
+
+    def _reward(self, events, a: np.ndarray) -> dict[str, float]:
+        cfg = self.reward_config
+        potential = shaping_potential(
+            cfg,
+            contact_steps=events.contact_steps,
+            stable_steps=self.thresholds.contact_stable_steps,
+            lift_progress=events.lift_progress,
+            move_progress=events.move_progress,
+        )
+        terms = step_terms(
+            cfg,
+            approach_distance=events.approach,
+            potential=potential,
+            previous_potential=self._potential,
+            stable_now=events.stable_now,
+            lifted_now=events.lifted_now,
+            moved_now=events.moved_now,
+            success_now=events.success_now,
+            action=a,
+            damaged_now=events.damaged_now,
+            dropped_now=events.dropped,
+            aligned_now=events.aligned_now,
+            episode_terms=self.episode_terms if self.task.state.steps == 1 else None,
+        )
+        self._potential = potential
+        return terms
 
     def _observe(self) -> np.ndarray:
         robot = self.robot
@@ -261,10 +303,12 @@ class GraspEnv(gym.Env):
         ql, qr, _, _ = robot.finger_state()
         pos, orn = self.object.pose_quat()
         roll, pitch, yaw = self.object._euler(orn)
-        cl, cr, fl, fr = robot.contacts(self.object.uid)
+        uid = self.object.uid
+        cl, cr, fl, fr = robot.contacts(uid)
+        palm = robot.palm_force(uid) if self.object_spec.damage_force is not None else 0.0
         self._tcp_pose = (tcp, tcp_q)
         self._obj_pose = (pos, orn)
-        self._forces = (fl, fr)
+        self._forces = (fl, fr, palm)
         rel_yaw = wrap_angle(yaw - frames.jaw_yaw(tcp_q))
         obs = np.array(
             (*tcp, *vel, ql + qr, *pos, roll, pitch, rel_yaw, float(cl), float(cr)), dtype=np.float32
@@ -273,194 +317,34 @@ class GraspEnv(gym.Env):
         return obs
 
     def _info(self, terms: dict[str, float], obs: np.ndarray, dropped: bool) -> dict[str, Any]:
-        fl, fr = self._forces
+        st = self.task.state
+        fl, fr, _ = self._forces
         return {
-            "success": bool(self._success),
-            "lifted": bool(self._lifted),
-            "moved": bool(self._moved),
-            "placed": bool(self._placed),
-            "grasped": bool(self._contact_steps >= self.reward_config.contact_stable_steps),
-            "aligned": bool(self._aligned),
+            "success": bool(st.success),
+            "lifted": bool(st.lifted),
+            "moved": bool(st.moved),
+            "placed": bool(st.placed),
+            "grasped": bool(st.contact_steps >= self.thresholds.contact_stable_steps),
+            "aligned": bool(st.aligned),
             "dropped": bool(dropped),
-            "damage": bool(self._damaged),
-            "damaged": bool(self._damaged),
+            "damage": bool(st.damaged),
+            "damaged": bool(st.damaged),
             "feasible": bool(self.feasible),
+            "contact_at_reset": False,
             "object_height": float(obs[9]) - self.object.rest_z,
             "grip_force": float(fl + fr),
-            "peak_force": float(self._peak_force),
-            "peak_pressure": float(self._peak_pressure),
-            "slip": float(self._slip),
-            "rotation": float(self._rotation),
-            "impact": float(self._impact),
-            "tilt": float(self._tilt),
-            **{k: bool(v) for k, v in self._checks.items()},
+            "peak_force": float(st.peak_force),
+            "peak_pressure": float(st.peak_pressure),
+            "tip_deflection": float(st.tip_deflection),
+            "steps_to_grasp": int(st.steps_to_grasp),
+            "slip": float(st.slip),
+            "rotation": float(st.rotation),
+            "impact": float(st.impact),
+            "tilt": float(st.tilt),
+            **{k: bool(v) for k, v in st.checks.items()},
+            "phase": st.phase,
             "reward_terms": terms,
         }
-
-    def step(self, action):
-        if not self._has_reset:
-            raise RuntimeError("GraspEnv.step() called before reset()")
-        cfg = self.reward_config
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(ACTION_DIM), -1.0, 1.0)
-        target = self._target
-        target += a[:3] * self.max_delta
-        np.clip(target, self._ws_low, self._ws_high, out=target)
-        self._yaw_target = min(max(self._yaw_target + float(a[3]) * self.max_yaw_delta, -YAW_LIMIT), YAW_LIMIT)
-        robot = self.robot
-        robot.command(target.tolist(), self._yaw_target)
-        close = bool(a[4] > 0.0)
-        robot.grip(close)
-
-        # -- physics: the command interpolated over the substeps ------------------------------
-        substep = robot.substep
-        step_sim = self.sim._step_simulation
-        n = SUBSTEPS
-        t0 = time.perf_counter()
-        for k in range(1, n + 1):
-            substep(k / n)
-            step_sim()
-        self.sim.physics_time += time.perf_counter() - t0
-        self._steps += 1
-
-        # -- state ----------------------------------------------------------------------------
-        obs = self._observe()
-        left, right = obs[13] > 0.5, obs[14] > 0.5
-        both = bool(left and right)
-        ox, oy, oz = float(obs[7]), float(obs[8]), float(obs[9])
-        height = oz - self.object.rest_z
-        self._contact_steps = self._contact_steps + 1 if both else 0
-        self._no_contact_steps = 0 if (left or right) else self._no_contact_steps + 1
-        fl, fr = self._forces
-        force = fl + fr
-        if force > self._peak_force:
-            self._peak_force = force
-
-        # alignment: TCP over the object, jaws aligned (once, before the grasp)
-        yaw_err = abs(yaw_error(float(obs[12]), *self.alignment))
-        dx, dy = float(obs[0]) - ox, float(obs[1]) - oy
-        aligned_now = False
-        if (
-            not self._aligned
-            and not self._stable
-            and math.hypot(dx, dy) <= cfg.align_tolerance
-            and yaw_err <= cfg.yaw_tolerance
-        ):
-            self._aligned = aligned_now = True
-
-        # stable grasp; a grasp lost before the lift re-arms it
-        stable_now = False
-        if self._stable and not both and not self._lifted:
-            self._stable = False
-            self._ref = None
-        if not self._stable and self._contact_steps >= cfg.contact_stable_steps:
-            self._stable = True
-            self._ref = frames.relative_pose(*self._tcp_pose, *self._obj_pose)
-            if not self._stable_paid:
-                self._stable_paid = stable_now = True
-        grasped = self._contact_steps >= cfg.contact_stable_steps
-
-        lifted_now = False
-        if not self._lifted and both and height >= self.lift_height - cfg.lift_tolerance:
-            self._lifted = lifted_now = True
-        dist_xy = math.hypot(ox - self.place_target[0], oy - self.place_target[1])
-        moved_now = False
-        move_progress = None
-        if self._lifted and both:
-            move_progress = min(max(1.0 - dist_xy / self._d0, 0.0), 1.0)
-        if (
-            self._lifted
-            and not self._moved
-            and both
-            and dist_xy <= cfg.place_tolerance
-            and height >= 0.5 * self.lift_height
-        ):
-            self._moved = moved_now = True
-
-        # slip and rotation in the grip: from the stable grasp to the end of the carry
-        if self._ref is not None and (not self._moved or moved_now):
-            p_rel, q_rel = frames.relative_pose(*self._tcp_pose, *self._obj_pose)
-            p0, q0 = self._ref
-            slip = math.dist(p_rel, p0)
-            rot = frames.angle(frames.mul(frames.conj(q0), q_rel))
-            if slip > self._slip:
-                self._slip = slip
-            if rot > self._rotation:
-                self._rotation = rot
-
-        # impact at touch-down after the carry
-        if self._moved and not self._touched_down:
-            down = -float(self.object.velocity()[2])
-            if self.object.touches(self.table):
-                self._touched_down = True
-                self._impact = max(self._down_speed, down, 0.0)
-            self._down_speed = down
-
-        # damage: total clamping force, or the Hertz peak pressure of the stronger jaw
-        damaged_now = False
-        contact = self._contact
-        if contact is not None and force > 0.0:
-            pressure = hertz_peak_pressure(max(fl, fr), contact.radius, contact.e_star)
-            if pressure > self._peak_pressure:
-                self._peak_pressure = pressure
-        if not self._damaged:
-            limit = self.object_spec.damage_force
-            broken = limit is not None and force > limit
-            if contact is not None and contact.damage_pressure is not None and self._peak_pressure > contact.damage_pressure:
-                broken = True
-            if broken:
-                self._damaged = damaged_now = True
-
-        success_now = False
-        if (
-            self._moved
-            and not self._placed
-            and not (left or right)
-            and not close
-            and dist_xy <= cfg.place_tolerance
-            and abs(height) <= cfg.rest_tolerance
-            and self.object.speed() <= cfg.place_speed
-        ):
-            self._placed = True
-            self._tilt = frames.tilt(self._obj_pose[1])
-            self._checks = self.success_config.check(
-                slip=self._slip, rotation=self._rotation, impact=self._impact, tilt=self._tilt, damage=self._damaged
-            )
-            self._success = success_now = all(self._checks.values())
-        fell = oz < TABLE_TOP - 0.05 or not on_table(ox, oy)
-        dropped = fell or (self._lifted and not self._moved and self._no_contact_steps >= DROP_STEPS)
-
-        approach = None
-        if not grasped and not self._lifted:
-            approach = math.sqrt(dx * dx + dy * dy + (float(obs[2]) - oz - self.grasp_offset) ** 2)
-            approach += cfg.approach_yaw_weight * yaw_err
-        lift_progress = min(max(height / self.lift_height, 0.0), 1.0) if both else 0.0
-        potential = shaping_potential(
-            cfg,
-            contact_steps=self._contact_steps,
-            lift_progress=lift_progress,
-            move_progress=move_progress or 0.0,
-        )
-        terms = step_terms(
-            cfg,
-            approach_distance=approach,
-            potential=potential,
-            previous_potential=self._potential,
-            stable_now=stable_now,
-            lifted_now=lifted_now,
-            moved_now=moved_now,
-            success_now=success_now,
-            action=a,
-            damaged_now=damaged_now,
-            dropped_now=dropped,
-            aligned_now=aligned_now,
-            episode_terms=self._episode_terms if self._steps == 1 else None,
-        )
-        self._potential = potential
-        reward = float(sum(terms.values()))
-        terminated = bool(self._placed or dropped or self._damaged)
-        truncated = bool(not terminated and self._steps >= self.max_episode_steps)
-        info = self._info(terms, obs, dropped)
-        return obs, reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode == "rgb_array":

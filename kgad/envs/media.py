@@ -1,12 +1,115 @@
-"""Episode media: :func:`record_gif` writes one episode of a policy as an animated GIF."""
+"""Episode media: :func:`record_gif` writes one episode of a policy as an animated GIF.
+
+The GIF is meant to be read by a person judging a grasp: frames are 480x360 by default, the
+camera follows the scene (its target is the midpoint of the object and the gripper's TCP, see
+:func:`follow_view`), and every frame carries an overlay (:func:`annotate`) in its top-left corner
+with the step number, the episode phase (:func:`phase_of`) and the clamping force.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+DEFAULT_SIZE: tuple[int, int] = (480, 360)
+"""Default GIF frame size (width, height) in pixels."""
+
+DEFAULT_VIEW: dict[str, float] = {"distance": 0.36, "yaw": 40.0, "pitch": -20.0}
+"""Close-up camera around the followed target (keywords of :meth:`kgad.sim.bullet.Sim.render`)."""
+
+FONT_SIZE = 16
+"""Overlay text size in pixels (where Pillow's default font is scalable)."""
+
+# Checked in this order: the first true flag names the phase.
+_PHASE_FLAGS: tuple[tuple[str, str], ...] = (
+    ("damaged", "damaged"),
+    ("placed", "placed"),
+    ("moved", "carried"),
+    ("lifted", "lifted"),
+    ("grasped", "grasped"),
+)
+
+
+def phase_of(info: Mapping[str, Any]) -> str:
+    """The episode phase of a step's ``info``.
+
+    ``info["phase"]`` if present, else derived from the event flags, first true wins: "damaged",
+    "placed", "carried" (``moved``), "lifted", "grasped"; "approach" when none is set.
+    """
+    phase = info.get("phase")
+    if phase is not None:
+        return str(phase)
+    for key, name in _PHASE_FLAGS:
+        if info.get(key):
+            return name
+    return "approach"
+
+
+def overlay_text(step: int, info: Mapping[str, Any]) -> str:
+    """The overlay's lines: step and phase, then the clamping force (and its peak, if known)."""
+    lines = [f"step {int(step)}  {phase_of(info)}"]
+    force = info.get("grip_force")
+    grip = f"grip {float(force):.1f} N" if force is not None else "grip - N"
+    peak = info.get("peak_force")
+    if peak is not None:
+        grip += f"  peak {float(peak):.1f} N"
+    lines.append(grip)
+    return "\n".join(lines)
+
+
+@lru_cache(maxsize=1)
+def _font() -> Any:
+    """Pillow's default font, at :data:`FONT_SIZE` where the Pillow version can scale it."""
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=FONT_SIZE)
+    except (TypeError, OSError, ImportError, ValueError):  # old Pillow or no FreeType
+        return ImageFont.load_default()
+
+
+def annotate(frame: np.ndarray, step: int, info: Mapping[str, Any]) -> np.ndarray:
+    """``frame`` (h, w, 3) uint8 with :func:`overlay_text` on a semi-opaque dark box, top left.
+
+    Returns a new array of the same shape and dtype; ``frame`` is not modified.
+    """
+    from PIL import Image, ImageDraw
+
+    text = overlay_text(step, info)
+    font = _font()
+    image = Image.fromarray(np.ascontiguousarray(frame, dtype=np.uint8)).convert("RGBA")
+    pad, margin = 4, 4
+    measure = ImageDraw.Draw(image)
+    left, top, right, bottom = measure.multiline_textbbox((0, 0), text, font=font, spacing=2)
+    box = (margin, margin, margin + right - left + 2 * pad, margin + bottom - top + 2 * pad)
+    layer = Image.new("RGBA", image.size, (0, 0, 0, 0))
+    draw = ImageDraw.Draw(layer)
+    draw.rectangle(box, fill=(0, 0, 0, 160))
+    draw.multiline_text(
+        (margin + pad - left, margin + pad - top), text, font=font, fill=(255, 255, 255, 255), spacing=2
+    )
+    out = Image.alpha_composite(image, layer).convert("RGB")
+    return np.asarray(out, dtype=np.uint8).copy()
+
+
+def follow_view(env: Any, camera: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Camera keywords for :meth:`kgad.sim.bullet.Sim.render` that frame the fingers and the object.
+
+    The target is the midpoint of the object's position and the gripper's TCP, now, seen from
+    :data:`DEFAULT_VIEW`; ``camera`` overrides any keyword (a given ``target`` replaces the
+    followed one).
+    """
+    view: dict[str, Any] = {**DEFAULT_VIEW, **(camera or {})}
+    if "target" not in view:
+        base = env.unwrapped
+        obj = np.asarray(base.object.pose_quat()[0], dtype=float)
+        tcp = np.asarray(base.robot.tcp_pose()[0], dtype=float)
+        view["target"] = tuple(float(v) for v in 0.5 * (obj + tcp))
+    return view
 
 
 def record_gif(
@@ -15,35 +118,41 @@ def record_gif(
     path: str | Path,
     seed: int = 0,
     every: int = 2,
-    size: tuple[int, int] = (160, 120),
+    size: tuple[int, int] = DEFAULT_SIZE,
     max_steps: int | None = None,
     camera: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run one episode of ``policy`` in ``env`` and write every ``every``-th frame to a GIF.
 
     Frames come from the environment's simulation with the CPU TinyRenderer at ``size``
-    (width, height), whatever the env's ``render_mode``; ``camera`` overrides the close-up view
-    (keywords of :meth:`kgad.sim.bullet.Sim.render`: target, distance, yaw, pitch). ``policy`` maps an observation to an
-    action; if it has a ``reset()`` it is called first. Returns the last step's ``info`` (plus
-    ``frames``, the number of frames written, and ``steps``).
+    (width, height), whatever the env's ``render_mode``. The camera follows the midpoint of the
+    object and the TCP each frame (:func:`follow_view`); ``camera`` overrides its keywords (of
+    :meth:`kgad.sim.bullet.Sim.render`: target, distance, yaw, pitch). Each frame is labelled by
+    :func:`annotate` with its step (0 for the reset), phase and clamping force. ``policy`` maps
+    an observation to an action; if it has a ``reset()`` it is called first. Returns the last
+    step's ``info`` (plus ``frames``, the number of frames written, and ``steps``).
     """
     import imageio.v3 as iio
 
     base = env.unwrapped
     sim = base.sim
     width, height = int(size[0]), int(size[1])
-    view = {"target": (0.62, 0.0, 0.06), "distance": 0.42, "yaw": 40.0, "pitch": -25.0, **(camera or {})}
+
+    def frame(step: int, info: Mapping[str, Any]) -> np.ndarray:
+        image = sim.render(width=width, height=height, **follow_view(env, camera))
+        return annotate(image, step, info)
+
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
     obs, info = env.reset(seed=seed)
-    frames = [sim.render(width=width, height=height, **view)]
+    frames = [frame(0, info)]
     limit = max_steps if max_steps is not None else getattr(base, "max_episode_steps", 200)
     steps = 0
     for steps in range(1, int(limit) + 1):
         obs, _, terminated, truncated, info = env.step(policy(obs))
         if steps % max(int(every), 1) == 0 or terminated or truncated:
-            frames.append(sim.render(width=width, height=height, **view))
+            frames.append(frame(steps, info))
         if terminated or truncated:
             break
     fps = float(base.metadata.get("render_fps", 20)) / max(int(every), 1)

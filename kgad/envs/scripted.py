@@ -3,16 +3,37 @@
 It maps the observation to an action with a small phase machine: align above the object (position
 and wrist yaw, e.g. a gear tooth facing each pad), descend to the grasp height, close, wait until
 both fingers touch plus a few squeeze steps, lift, and (if asked) carry to the place target,
-lower, release and retreat. It uses only the observation and constants of the environment (grasp
-offset, step sizes, lift height, place target, the object's jaw alignment), so it shows what the
-physics of a design allows independent of learning; it works with both arm modes.
+lower, release and retreat. It uses only the observation and constants of the environment (step
+sizes, lift height, place target, the object's jaw alignment) and the geometry of the object and
+the fingers, so it shows what the physics of a design allows independent of learning; it works
+with both arm modes.
+
+The grasp height is the policy's choice (:func:`grasp_tip_height`), as an engineer would pick
+it: the fingertips as deep as the table allows, unless the finger is too short -- then as deep as
+the palm, kept clear of the object's top, lets them reach. The descent also stops where the
+fingers or the palm meet resistance (the TCP no longer follows its target), so a finger too short
+for the object ends up grasping it shallower, which the physics then judges.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from kgad.sim.bullet import TABLE_TOP
 from kgad.sim.objects import yaw_error
+
+#: Lowest fingertip height above the table the scripted grasp aims for [m].
+MIN_TIP_HEIGHT = 0.008
+#: Distance the scripted grasp keeps between the palm and the object's top [m].
+PALM_CLEARANCE = 0.005
+
+
+def grasp_tip_height(object_height: float, finger_length: float) -> float:
+    """The fingertip height the scripted grasp aims for: as low as :data:`MIN_TIP_HEIGHT` above the
+    table, or, for a finger too short to get there, as low as the palm kept :data:`PALM_CLEARANCE`
+    above the object's top allows [m, world z]."""
+    top = TABLE_TOP + object_height
+    return max(TABLE_TOP + MIN_TIP_HEIGHT, top + PALM_CLEARANCE - finger_length)
 
 ALIGN, DESCEND, CLOSE, LIFT, CARRY, LOWER, RELEASE, RETREAT = range(8)
 PHASES = ("align", "descend", "close", "lift", "carry", "lower", "release", "retreat")
@@ -78,14 +99,18 @@ class ScriptedGrasp:
 
     @classmethod
     def for_env(cls, env, place: bool = True, **kwargs) -> ScriptedGrasp:
-        """A policy with the constants of ``env`` (a GraspEnv or a wrapper of one)."""
+        """A policy with the constants of ``env`` (a GraspEnv or a wrapper of one) and the grasp
+        height of :func:`grasp_tip_height` for its object and finger length."""
         e = env.unwrapped
         target = (float(e.place_target[0]), float(e.place_target[1])) if place else None
         period, phase = e.alignment
         kwargs.setdefault("max_yaw_delta", e.max_yaw_delta)
         kwargs.setdefault("yaw_period", period)
         kwargs.setdefault("yaw_phase", phase)
-        return cls(e.grasp_offset, e.max_delta, e.lift_height, target, **kwargs)
+        tip = grasp_tip_height(e.object_spec.height, e.design.length)
+        offset = tip + e.tcp_above_tip - e.object.rest_z
+        kwargs.setdefault("hover", float(e.pregrasp[2]) - e.object.rest_z - offset)
+        return cls(offset, e.max_delta, e.lift_height, target, **kwargs)
 
     def reset(self) -> None:
         self.phase = ALIGN
@@ -122,13 +147,15 @@ class ScriptedGrasp:
             yaw_err = yaw_error(float(obs[12]), self.yaw_period, self.yaw_phase)
             a[3] = np.clip(self.gain * yaw_err / self.max_yaw_delta, -1.0, 1.0)
             if np.hypot(*(grasp[:2] - tcp[:2])) < self.tolerance and abs(yaw_err) < self.yaw_tolerance:
-                self.phase = DESCEND
+                self.phase, self._count = DESCEND, 0
             return a
         if self.phase == DESCEND:
             a, err = self._toward(tcp, grasp, -1.0)
-            if err < self.tolerance:
+            # stalled: the palm rests on the object's top (or the tips on the table)
+            self._count = self._count + 1 if abs(float(obs[5])) < 0.005 else 0
+            if err < self.tolerance or self._count >= 3:
                 self.phase, self._count = CLOSE, 0
-                self._goal = grasp.copy()
+                self._goal = np.array([grasp[0], grasp[1], min(grasp[2], tcp[2])]) if err < self.tolerance else tcp.copy()
             return a
         if self.phase == CLOSE:
             a, _ = self._toward(tcp, self._goal, 1.0)

@@ -18,7 +18,7 @@ import rdflib
 from rdflib.term import Identifier, Literal, URIRef
 
 from kgad import mechanics
-from kgad.design import PARAMETERS, Bound, ContactModel, Design, ObjectSpec
+from kgad.design import PARAMETERS, Bound, ContactModel, Design, GripperFacts, ObjectSpec
 from kgad.kg.graph import (
     KGAD,
     GraphError,
@@ -85,6 +85,9 @@ _CONSTANTS: dict[str, URIRef] = {
     "clearance_per_side": KGAD.clearancePerSide,
     "palm_safety_distance": KGAD.palmSafetyDistance,
     "grasp_fraction": KGAD.graspFraction,
+    "deflection_tolerance": KGAD.tipDeflectionTolerance,
+    "closing_speed": KGAD.closingSpeed,
+    "pad_thickness": KGAD.padThickness,
 }
 _FINGER_CONSTANTS: dict[str, URIRef] = {
     "finger_allowable_stress": KGAD.allowableStress,
@@ -211,6 +214,46 @@ def gripper_constants(graph: rdflib.Graph) -> dict[str, float]:
             if value is not None:
                 out[key] = value
     return out
+
+
+def gripper_facts(graph: rdflib.Graph, name: str) -> GripperFacts:
+    """The hardware facts the simulation of the gripper grasping object ``name`` needs.
+
+    The finger material's modulus, the gripper's tip-deflection tolerance and closing speed are
+    required; the pad's stiffness E_pad A / t_pad is that of the object's best pad material
+    (:func:`best_pad_friction`, as :func:`recommend` uses) over a square patch of the finger width,
+    with the gripper's kgad:padThickness; an object without a friction pair (or a gripper
+    without a pad thickness) gets a rigid pad.
+    """
+    consts = gripper_constants(graph)
+    gripper = _gripper(graph)
+    missing = [
+        f"{curie(graph, prop)} ({key})"
+        for key, prop in (
+            ("finger_elastic_modulus", KGAD.elasticModulus),
+            ("deflection_tolerance", KGAD.tipDeflectionTolerance),
+            ("closing_speed", KGAD.closingSpeed),
+        )
+        if key not in consts
+    ]
+    if missing:
+        raise GraphError(
+            f"{where(graph)}: the gripper {curie(graph, gripper)} (or its kgad:fingerMaterial) must state "
+            f"{', '.join(missing)} to be simulated"
+        )
+    pad: float | None = None
+    best = best_pad_friction(graph, name)
+    if best is not None and "pad_thickness" in consts:
+        modulus = number(graph, _pad_node(graph, best[0]), KGAD.elasticModulus, required=False)
+        if modulus is not None:
+            width = consts["finger_width"]
+            pad = mechanics.pad_stiffness(modulus, width * width, consts["pad_thickness"])
+    return GripperFacts(
+        finger_modulus=consts["finger_elastic_modulus"],
+        deflection_tolerance=consts["deflection_tolerance"],
+        closing_speed=consts["closing_speed"],
+        pad_stiffness=pad,
+    )
 
 
 # --- bounds ----------------------------------------------------------------------------------

@@ -20,10 +20,19 @@ Robots (:func:`make_robot`), one interface:
 In both the two prismatic fingers are coupled by a gear constraint (ratio -1 on their joint
 values, the bidirectional screw of the paper's figure 2c), so the clamping centre stays fixed,
 and each finger's motor is limited to ``design.force / 2``: the sum of both jaws' normal forces
-when squeezing an object is ``design.force``. Finger masses and inertias follow from the
-geometry and ``design.finger_density``. The fingers are rigid: a finger's bending stiffness
-3EI/L^3 (~1e6 N/m for an aluminium finger) gives a bending period far below the 1/240 s step,
-so a compliant joint would either be unstable or indistinguishable from rigid.
+when squeezing an object is ``design.force``. The fingers close and open at the gripper's
+``closing_speed`` (:class:`~kgad.design.GripperFacts`). Finger masses and inertias follow from
+the geometry and ``design.finger_density``.
+
+Finger compliance: a finger bends like a cantilever, k = 3 E I / L^3, in series with its pad
+(:func:`kgad.mechanics.finger_stiffness`). A bending joint would be an explicit spring whose
+period (~0.5 ms for a short aluminium finger) is far below the 1/240 s step, so it would be
+unstable; instead the finger's stiffness is the stiffness of its contacts. PyBullet's soft
+contacts (``contactStiffness``/``contactDamping``, solved implicitly through ERP and CFM, stable
+at any stiffness) act per contact point, so each finger's stiffness is spread over the points of
+its current contact manifold (k / n each, re-set whenever n changes), and the pads' penetration
+under the clamping force is the finger's compression F_n / k. Its beam part is the tip
+deflection (:attr:`_Robot.tip_deflection`), critically damped with the finger's mass.
 """
 
 from __future__ import annotations
@@ -38,15 +47,40 @@ import time
 from pathlib import Path
 from string import Template
 
-import numpy as np
-import pybullet
-import pybullet_data
-from pybullet_utils.bullet_client import BulletClient
+import contextlib
+from collections.abc import Callable, Iterator
 
-from kgad.design import Design, ObjectSpec
-from kgad.mechanics import G
+import numpy as np
+
+from kgad.design import Design, GripperFacts, ObjectSpec
+from kgad.mechanics import G, cantilever_stiffness, finger_stiffness
 from kgad.sim import frames
 from kgad.sim.objects import box_inertia, object_urdf, urdf_dir
+
+
+@contextlib.contextmanager
+def _silenced() -> Iterator[None]:
+    """Send what C code writes on file descriptors 1 and 2 to /dev/null (PyBullet prints its build
+    time on import and ``argv[0]=`` on connect, which is noise on a user's terminal)."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    saved = (os.dup(1), os.dup(2))
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+with _silenced():
+    import pybullet
+import pybullet_data  # noqa: E402
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
 #: Physics step [s].
 TIMESTEP = 1.0 / 240.0
@@ -228,7 +262,8 @@ class Sim:
             except pybullet.error as err:
                 raise RuntimeError(f"could not open the PyBullet GUI (render_mode='human'): {err}") from err
         else:
-            self.client = BulletClient(connection_mode=pybullet.DIRECT)
+            with _silenced():
+                self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self.gui = gui
         self.id: int = self.client._client
         if self.id < 0:
@@ -261,13 +296,29 @@ class Sim:
             raise KeyError(f"no body named {name!r}; bodies: {', '.join(self.bodies) or 'none'}") from None
 
     # -- stepping -------------------------------------------------------------------------------
-    def step(self, n: int | None = None) -> None:
-        """Advance ``n`` physics steps (default: ``substeps``), timing them into ``physics_time``."""
+    def step(self, n: int | None = None, hook: Callable[[float], None] | None = None) -> None:
+        """Advance ``n`` physics steps (default: ``substeps``); ``physics_time`` accumulates the time
+        of the ``stepSimulation`` calls alone.
+
+        ``hook(f)`` runs before each physics step with ``f = k / n`` for k = 1..n (the fraction of
+        the control step reached after it): the robot interpolates its command there.
+        """
         step = self._step_simulation
-        t0 = time.perf_counter()
-        for _ in range(self.substeps if n is None else n):
+        n = self.substeps if n is None else n
+        clock = time.perf_counter
+        if hook is None:
+            t0 = clock()
+            for _ in range(n):
+                step()
+            self.physics_time += clock() - t0
+            return
+        spent = 0.0
+        for k in range(1, n + 1):
+            hook(k / n)
+            t0 = clock()
             step()
-        self.physics_time += time.perf_counter() - t0
+            spent += clock() - t0
+        self.physics_time += spent
 
     def render(
         self,
@@ -304,12 +355,25 @@ class _Robot:
 
     uid: int
 
-    def __init__(self, sim: Sim, design: Design, close_speed: float, open_speed: float) -> None:
+    def __init__(self, sim: Sim, design: Design, facts: GripperFacts) -> None:
         self.sim = sim
         self.design = design
+        self.facts = facts
         self.geometry = gripper_geometry(design)
-        self.close_speed = close_speed
-        self.open_speed = open_speed
+        self.close_speed = facts.closing_speed
+        self.open_speed = facts.closing_speed  # the same screw drive both ways
+        beam = cantilever_stiffness(facts.finger_modulus, design.finger_width, design.finger_thickness, design.length)
+        #: a finger's stiffness at its pad, beam in series with the pad [N/m]
+        self.stiffness = finger_stiffness(
+            facts.finger_modulus, design.finger_width, design.finger_thickness, design.length, facts.pad_stiffness
+        )
+        #: share of a finger's compression that is beam bending (the rest is the pad)
+        self.beam_share = self.stiffness / beam
+        #: critical damping of the finger's mass on that stiffness [N s/m]
+        self.damping = 2.0 * math.sqrt(self.stiffness * self.geometry["finger_mass"])
+        self._points = [0, 0]
+        #: mean pad penetration of each finger's contact points at the last :meth:`contacts` [m]
+        self.compression = (0.0, 0.0)
         cid = sim.id
         self._link_state = functools.partial(pybullet.getLinkState, physicsClientId=cid)
         self._joint_states = functools.partial(pybullet.getJointStates, physicsClientId=cid)
@@ -332,9 +396,14 @@ class _Robot:
         self.left = links["gripper_left_finger"]
         self.right = links["gripper_right_finger"]
         self.tcp = links["gripper_tcp"]
+        self.palm = -1 if "gripper_palm" not in links else links["gripper_palm"]
         self.fingers = [self.left, self.right]
         for link in self.fingers:
             c.changeDynamics(uid, link, lateralFriction=self.design.friction, spinningFriction=0.0, rollingFriction=0.0)
+        self._change_dynamics = functools.partial(pybullet.changeDynamics, physicsClientId=self.sim.id)
+        self._points = [0, 0]
+        for i in range(2):
+            self._spread_stiffness(i, 1)
         # the bidirectional screw: both joint values move together (q_left - q_right -> 0)
         self.coupling = c.createConstraint(
             uid, self.left, uid, self.right, pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0]
@@ -371,20 +440,53 @@ class _Robot:
         s = self._link_state(self.uid, self.tcp, computeLinkVelocity=1)
         return s[4], s[5], s[6]
 
+    def _spread_stiffness(self, finger: int, points: int) -> None:
+        """Give each of a finger's ``points`` contact points 1/points of its stiffness and damping."""
+        self._points[finger] = points
+        self._change_dynamics(
+            self.uid,
+            self.fingers[finger],
+            contactStiffness=self.stiffness / points,
+            contactDamping=self.damping / points,
+        )
+
     def contacts(self, body: int) -> tuple[bool, bool, float, float]:
         """(left finger touches body, right finger touches body, left normal force, right normal force) [N].
 
-        The total clamping force is the sum of the two normal forces.
+        The total clamping force is the sum of the two normal forces. Also updates
+        :attr:`compression` and spreads each finger's stiffness over its contact points.
         """
-        cl = self._contacts(bodyA=self.uid, bodyB=body, linkIndexA=self.left)
-        cr = self._contacts(bodyA=self.uid, bodyB=body, linkIndexA=self.right)
-        fl = 0.0
-        for pt in cl:
-            fl += pt[9]
-        fr = 0.0
-        for pt in cr:
-            fr += pt[9]
-        return bool(cl), bool(cr), fl, fr
+        forces = [0.0, 0.0]
+        depths = [0.0, 0.0]
+        touching = [False, False]
+        for i, link in enumerate(self.fingers):
+            pts = self._contacts(bodyA=self.uid, bodyB=body, linkIndexA=link)
+            if not pts:
+                continue
+            touching[i] = True
+            f = depth = 0.0
+            for pt in pts:
+                f += pt[9]
+                depth -= pt[8]
+            forces[i] = f
+            depths[i] = max(depth / len(pts), 0.0)
+            if len(pts) != self._points[i]:
+                self._spread_stiffness(i, len(pts))
+        self.compression = (depths[0], depths[1])
+        return touching[0], touching[1], forces[0], forces[1]
+
+    @property
+    def tip_deflection(self) -> float:
+        """Beam bending at the tips now: the mean compression of both fingers times the beam's share [m]."""
+        return 0.5 * (self.compression[0] + self.compression[1]) * self.beam_share
+
+    def palm_force(self, body: int) -> float:
+        """Normal force of the palm on ``body`` [N] (a finger too short presses the palm on the object)."""
+        return float(sum(pt[9] for pt in self._contacts(bodyA=self.uid, bodyB=body, linkIndexA=self.palm)))
+
+    def touches(self, body: int) -> bool:
+        """Whether any part of the gripper is in contact with (or within 0 m of) ``body``."""
+        return bool(self.sim.client.getClosestPoints(self.uid, body, 0.0))
 
     # -- motion (subclasses) ------------------------------------------------------------------------
     def reset_pose(self, tcp_position, yaw: float = 0.0) -> None:  # pragma: no cover - abstract
@@ -408,12 +510,11 @@ class KukaArm(_Robot):
         self,
         sim: Sim,
         design: Design,
+        facts: GripperFacts,
         name: str = "robot",
-        close_speed: float = 0.1,
-        open_speed: float = 0.2,
         visuals: bool = True,
     ) -> None:
-        super().__init__(sim, design, close_speed, open_speed)
+        super().__init__(sim, design, facts)
         c = sim.client
         uid = _load_urdf_text(sim, robot_urdf(design, visuals=visuals), "kgad_robot_", basePosition=[0, 0, 0], useFixedBase=True)
         self.uid = sim.add(name, uid)
@@ -521,12 +622,11 @@ class FloatingGripper(_Robot):
         self,
         sim: Sim,
         design: Design,
+        facts: GripperFacts,
         name: str = "robot",
-        close_speed: float = 0.1,
-        open_speed: float = 0.2,
         start: tuple[float, float, float] = (0.55, 0.0, 0.3),
     ) -> None:
-        super().__init__(sim, design, close_speed, open_speed)
+        super().__init__(sim, design, facts)
         g = self.geometry
         #: TCP offset from the base (palm centre of mass) along the palm's z axis [m]
         self._tcp_from_com = g["tcp_z"] - g["palm_cz"]
@@ -594,12 +694,12 @@ class FloatingGripper(_Robot):
         )
 
 
-def make_robot(sim: Sim, design: Design, arm: str = "kuka", **kwargs) -> KukaArm | FloatingGripper:
+def make_robot(sim: Sim, design: Design, facts: GripperFacts, arm: str = "kuka", **kwargs) -> KukaArm | FloatingGripper:
     """The robot of kind ``arm`` (one of :data:`ARMS`) carrying the design's gripper."""
     if arm == "kuka":
-        return KukaArm(sim, design, **kwargs)
+        return KukaArm(sim, design, facts, **kwargs)
     if arm == "floating":
-        return FloatingGripper(sim, design, **kwargs)
+        return FloatingGripper(sim, design, facts, **kwargs)
     raise ValueError(f"arm={arm!r} is not supported; allowed: {', '.join(ARMS)}")
 
 
