@@ -1,6 +1,7 @@
 # The root config of one design cell. Every group's options extend a schema in kgad/config.py.
 defaults:
   - config_schema
+  - schema/thresholds@task.thresholds   # the task's event thresholds and design-check facts (kgad/envs/task.py)
   - task: egg
   - algo: ppo
   - parameter: length

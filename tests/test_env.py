@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from kgad import kg
 from kgad.design import Bound, Design, ObjectSpec
 from kgad.envs import ENV_IDS, GraspEnv, RewardConfig
 from kgad.envs.reward import TERM_NAMES, constraint_penalty, design_cost, geometric_feasibility
+from kgad.envs.task import TaskThresholds
+from kgad.mechanics import tip_deflection
 
 ARMS = ("kuka", "floating")
 
@@ -26,6 +29,10 @@ DESIGNS = {
 }
 
 
+#: the shipped graph's gripper facts for each task's object
+FACTS = {task: kg.gripper_facts(kg.load_graph(), task) for task in SPECS}
+
+
 def bounds_for(design: Design) -> dict[str, Bound]:
     """Feasible ranges around a design (the design sits inside each)."""
     out = {}
@@ -38,7 +45,8 @@ def bounds_for(design: Design) -> dict[str, Bound]:
 def make(task: str = "cube", **kwargs) -> GraspEnv:
     kwargs.setdefault("design", DESIGNS[task])
     kwargs.setdefault("object_spec", SPECS[task])
-    kwargs.setdefault("bounds", bounds_for(kwargs["design"]))
+    kwargs.setdefault("facts", FACTS[task])
+    kwargs.setdefault("cost_ranges", bounds_for(kwargs["design"]))
     return GraspEnv(task=task, **kwargs)
 
 
@@ -56,7 +64,8 @@ def test_registered_and_make():
     assert ENV_IDS == ("kgad/Grasp-v0",)
     assert "kgad/Grasp-v0" in gymnasium.registry
     env = gymnasium.make(
-        "kgad/Grasp-v0", design=DESIGNS["cube"], object_spec=SPECS["cube"], bounds=bounds_for(DESIGNS["cube"])
+        "kgad/Grasp-v0", design=DESIGNS["cube"], object_spec=SPECS["cube"], facts=FACTS["cube"],
+        cost_ranges=bounds_for(DESIGNS["cube"]),
     )
     try:
         obs, info = env.reset(seed=0)
@@ -126,7 +135,7 @@ def test_reset_observation_layout(arm):
             assert 0.55 + area[0] - 1e-6 <= obs[7] <= 0.55 + area[1] + 1e-6
             assert area[2] - 1e-6 <= obs[8] <= area[3] + 1e-6
             assert obs[9] == pytest.approx(u.object.rest_z, abs=2e-3)
-            assert abs(obs[10]) < 1e-3 and abs(obs[11]) < 1e-3 and abs(obs[12]) <= u.yaw_range + 1e-6
+            assert abs(obs[10]) < 1e-3 and abs(obs[11]) < 1e-3 and abs(obs[12]) <= u.task.yaw_range + 1e-6
             assert obs[13] == 0 and obs[14] == 0
             assert set(info) >= {
                 "success",
@@ -145,9 +154,11 @@ def test_reset_observation_layout(arm):
                 "feasible",
             }
             for key, value in info.items():  # plain values, ready for logging
-                if key != "reward_terms":
-                    assert type(value) in (bool, float), (key, type(value))
-            assert obs[2] - u.grasp_z == pytest.approx(0.06, abs=2e-3)
+                if key not in ("reward_terms", "phase"):
+                    assert type(value) in (bool, float, int), (key, type(value))
+            # fingertips a margin above the object's top, whatever the design
+            tips = obs[2] - u.tcp_above_tip
+            assert tips - (u.object.rest_z + 0.5 * SPECS["cube"].height) == pytest.approx(0.03, abs=2e-3)
     finally:
         env.close()
 
@@ -204,36 +215,44 @@ def test_reward_terms_reported_and_summed():
 
 
 def test_design_cost_and_constraint():
-    cfg = RewardConfig()
+    cfg, th, facts = RewardConfig(), TaskThresholds(), FACTS["cube"]
     d = DESIGNS["cube"]
     b = bounds_for(d)
-    base = design_cost(d, b, cfg)
+    base = design_cost(d, facts, b, cfg)
     assert -1.0 <= base < 0
     for name in ("length", "force", "friction", "stroke"):
         more = d.replace(**{name: getattr(d, name) * 1.5})
-        assert design_cost(more, b, cfg) < base, name
+        assert design_cost(more, facts, b, cfg) < base, name
     outside = d.replace(length=b["length"].upper * 1.2)
-    assert design_cost(outside, b, cfg) < base - cfg.bounds_penalty
-    # the preferred band: too short / too weak costs more than the moderate middle, too slippery not
-    low = {n: Bound(n, 0.95 * getattr(d, n), 3.0 * getattr(d, n), "t", "t") for n in ("length", "friction")}
-    mid = {n: Bound(n, 0.5 * getattr(d, n), 2.0 * getattr(d, n), "t", "t") for n in ("length", "friction")}
-    assert design_cost(d, {"length": low["length"]}, cfg) < design_cost(d, {"length": mid["length"]}, cfg)
-    assert design_cost(d, {"friction": low["friction"]}, cfg) > design_cost(d, {"friction": mid["friction"]}, cfg)
+    assert design_cost(outside, facts, b, cfg) < base - cfg.bounds_penalty
     empty = {"force": Bound("force", 10.0, 5.0, "a", "b")}
-    assert design_cost(d, empty, cfg) <= -cfg.bounds_penalty
-    assert design_cost(d, {}, cfg) == 0.0
+    assert design_cost(d, facts, empty, cfg) <= -cfg.bounds_penalty
+    assert design_cost(d, facts, {}, cfg) == 0.0
     cube = SPECS["cube"]
-    need = cube.mass * (9.81 + cfg.accel) * cfg.safety
-    assert constraint_penalty(d.replace(force=1.01 * need / d.friction), cube, cfg) == 0.0
-    weak = constraint_penalty(d.replace(force=0.5 * need / d.friction), cube, cfg)
-    weaker = constraint_penalty(d.replace(force=0.2 * need / d.friction), cube, cfg)
+    need = cube.mass * (9.81 + th.accel) * th.safety
+    assert constraint_penalty(d.replace(force=1.01 * need / d.friction), cube, th, cfg) == 0.0
+    weak = constraint_penalty(d.replace(force=0.5 * need / d.friction), cube, th, cfg)
+    weaker = constraint_penalty(d.replace(force=0.2 * need / d.friction), cube, th, cfg)
     assert weaker < weak <= -cfg.constraint_penalty
+
+
+def test_design_cost_charges_tip_deflection_beyond_the_tolerance():
+    """A finger bending more than the gripper's tolerance costs deflection / tolerance - 1 on top."""
+    cfg, facts = RewardConfig(), FACTS["cube"]
+    ranges = {n: Bound(n, 0.0, 1000.0, "t", "t") for n in ("length",)}
+    stiff = Design(length=0.05, force=80.0, friction=0.5, stroke=0.10)
+    floppy = stiff.replace(length=0.20)
+    delta = tip_deflection(40.0, 0.20, facts.finger_modulus, floppy.finger_width, floppy.finger_thickness)
+    assert delta > facts.deflection_tolerance  # 0.95 mm > 0.1 mm
+    linear = cfg.length_weight * (0.20 - 0.05) / 1000.0
+    extra = design_cost(stiff, facts, ranges, cfg) - design_cost(floppy, facts, ranges, cfg) - linear
+    assert extra == pytest.approx(delta / facts.deflection_tolerance - 1.0, rel=1e-9)
 
 
 def test_constraint_penalty_applied_in_env():
     cfg = RewardConfig()
     weak = DESIGNS["cube"].replace(force=5.0)
-    env = make("cube", design=weak, bounds={})
+    env = make("cube", design=weak, cost_ranges={})
     try:
         env.reset(seed=0)
         _, _, _, _, info = env.step(np.zeros(5, dtype=np.float32))
@@ -259,7 +278,7 @@ def test_physics_time_accumulates_across_resets():
 
 
 def test_geometric_feasibility():
-    cfg = RewardConfig()
+    cfg = TaskThresholds()
     cube, d = SPECS["cube"], DESIGNS["cube"]
     ok, need_s, need_l = geometric_feasibility(d, cube, cfg)
     assert ok
@@ -272,7 +291,7 @@ def test_geometric_feasibility():
 def test_short_finger_fails_feasibility_in_env():
     cfg = RewardConfig()
     short = DESIGNS["cube"].replace(length=0.03)  # cannot reach half way down the 8 cm cube
-    env = make("cube", design=short, bounds={})
+    env = make("cube", design=short, cost_ranges={})
     try:
         _, info = env.reset(seed=0)
         assert info["feasible"] is False
@@ -307,7 +326,7 @@ def test_record_gif(tmp_path):
     finally:
         env.close()
     frames = iio.imread(tmp_path / "ep.gif")
-    assert frames.shape == (info["frames"], 120, 160, 3) and info["frames"] == 11
+    assert frames.shape == (info["frames"], 360, 480, 3) and info["frames"] == 11
     assert frames.std() > 5
 
 
@@ -322,19 +341,9 @@ def test_render_rgb_array():
         env.close()
 
 
-def test_default_path_from_graph():
-    kg = pytest.importorskip("kgad.kg")
-    if not all(hasattr(kg, n) for n in ("load_graph", "object_spec", "recommend", "design_bounds")):
-        pytest.skip("kgad.kg does not expose its API yet")
-    env = GraspEnv(task="cube")
-    try:
-        graph = kg.load_graph()
-        assert env.unwrapped.object_spec == kg.object_spec(graph, "cube")
-        assert env.unwrapped.design == kg.recommend(graph, "cube")
-        obs, _ = env.reset(seed=0)
-        assert env.observation_space.contains(obs)
-    finally:
-        env.close()
+def test_the_env_needs_its_facts_and_never_loads_the_graph():
+    with pytest.raises(TypeError, match="design"):
+        GraspEnv(task="cube")
 
 
 def test_kg_prior_changes_the_reward_not_the_task():
@@ -357,9 +366,10 @@ def test_kg_prior_changes_the_reward_not_the_task():
     try:
         on, off = envs["on"].unwrapped, envs["off"].unwrapped
         assert on.design == off.design
-        assert on.grasp_z == off.grasp_z and (on.pregrasp == off.pregrasp).all()
+        assert (on.pregrasp == off.pregrasp).all()
         assert (on.place_target == off.place_target).all()
-        assert on.reward_config.safety_distance != off.reward_config.safety_distance  # the graph's 10 mm
+        assert on.thresholds == off.thresholds  # the evaluation env: one yardstick
+        assert on.reward_config == off.reward_config and on.episode_terms == off.episode_terms
     finally:
         for env in envs.values():
             env.close()

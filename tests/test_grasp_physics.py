@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from kgad import kg
 from kgad.design import ContactModel, Design, ObjectSpec
 from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.scripted import ScriptedGrasp
@@ -28,6 +29,8 @@ DESIGNS = {
     "egg": Design(length=0.05, force=5.0, friction=0.8, stroke=0.06),
 }
 MU = 0.5
+#: the shipped graph's gripper facts (finger compliance, closing speed) with the cube's pad
+FACTS = kg.gripper_facts(kg.load_graph(), "cube")
 
 
 def cube_design(ratio: float) -> Design:
@@ -38,7 +41,7 @@ def cube_design(ratio: float) -> Design:
 def episode(task: str, design: Design, arm: str = "kuka", seed: int = 3, steps: int = 120, place: bool = True, **kw):
     """One scripted episode: (heights, infos, motor forces while squeezing, finger joint values)."""
     spec = kw.pop("spec", SPECS[task])
-    env = GraspEnv(task=task, design=design, object_spec=spec, bounds={}, arm=arm, max_episode_steps=steps, **kw)
+    env = GraspEnv(task=task, design=design, object_spec=spec, facts=FACTS, arm=arm, max_episode_steps=steps, **kw)
     try:
         obs, _ = env.reset(seed=seed)
         policy = ScriptedGrasp.for_env(env, place=place)
@@ -65,7 +68,7 @@ def lifts(task: str, friction: float, force: float, arm: str) -> bool:
     """A lift-only scripted episode (object centred, yaw 0): still held half way up at the end."""
     design = DESIGNS[task].replace(friction=friction, force=force)
     env = GraspEnv(
-        task=task, design=design, object_spec=SPECS[task], bounds={}, arm=arm, yaw_range=0.0, area=(0, 0, 0, 0)
+        task=task, design=design, object_spec=SPECS[task], facts=FACTS, arm=arm, yaw_range=0.0, area=(0, 0, 0, 0)
     )
     try:
         obs, _ = env.reset(seed=0)
@@ -120,7 +123,7 @@ def test_too_little_force_slips():
 @pytest.mark.parametrize("arm", ARMS)
 def test_coupled_fingers_clamp_with_the_design_force(arm):
     design = cube_design(2.5)
-    env = GraspEnv(task="cube", design=design, object_spec=CUBE, bounds={}, arm=arm)
+    env = GraspEnv(task="cube", design=design, object_spec=CUBE, facts=FACTS, arm=arm)
     try:
         u = env.unwrapped
         c = u.sim.client
@@ -153,7 +156,7 @@ def test_coupled_fingers_clamp_with_the_design_force(arm):
 
 def test_finger_mass_from_density():
     design = DESIGNS["cube"].replace(finger_density=7800.0)
-    env = GraspEnv(task="cube", design=design, object_spec=CUBE, bounds={}, arm="floating")
+    env = GraspEnv(task="cube", design=design, object_spec=CUBE, facts=FACTS, arm="floating")
     try:
         u = env.unwrapped
         mass = u.sim.client.getDynamicsInfo(u.robot.uid, u.robot.left)[0]
@@ -163,7 +166,7 @@ def test_finger_mass_from_density():
 
 
 def test_pad_friction_is_the_design_friction():
-    env = GraspEnv(task="cube", design=cube_design(2.5), object_spec=CUBE, bounds={})
+    env = GraspEnv(task="cube", design=cube_design(2.5), object_spec=CUBE, facts=FACTS)
     try:
         env.reset(seed=0)
         u = env.unwrapped
@@ -214,7 +217,7 @@ def test_egg_gently_is_carried_intact(arm):
 def test_gear_grasp_depends_on_its_orientation():
     """Pads on a tooth tip touch one tooth face; pads over a gap touch the two teeth beside it."""
     env = GraspEnv(
-        task="gear", design=DESIGNS["gear"], object_spec=GEAR, bounds={}, arm="floating", yaw_range=0.0, area=(0, 0, 0, 0)
+        task="gear", design=DESIGNS["gear"], object_spec=GEAR, facts=FACTS, arm="floating", yaw_range=0.0, area=(0, 0, 0, 0)
     )
     try:
         u = env.unwrapped
@@ -269,7 +272,7 @@ def test_success_criteria_can_fail():
 
 def test_floating_steps_faster_than_kuka():
     def per_step(arm: str, n: int = 120) -> tuple[float, float]:
-        env = GraspEnv(task="cube", design=DESIGNS["cube"], object_spec=CUBE, bounds={}, arm=arm)
+        env = GraspEnv(task="cube", design=DESIGNS["cube"], object_spec=CUBE, facts=FACTS, arm=arm)
         try:
             obs, _ = env.reset(seed=0)
             policy = ScriptedGrasp.for_env(env)
@@ -299,7 +302,7 @@ def test_floating_steps_faster_than_kuka():
 def test_holding_at_the_target_earns_nothing_placing_does():
     """Potential-based shaping: once carried to the target, holding the object for the rest of the
     episode pays no more than its action cost, so placing it (the place bonus) is what pays."""
-    env = GraspEnv(task="cube", design=DESIGNS["cube"], object_spec=SPECS["cube"], bounds={}, arm="floating",
+    env = GraspEnv(task="cube", design=DESIGNS["cube"], object_spec=SPECS["cube"], facts=FACTS, arm="floating",
                    max_episode_steps=200)
     try:
         obs, _ = env.reset(seed=3)

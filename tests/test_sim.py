@@ -8,6 +8,7 @@ import pytest
 
 from kgad.design import Design, ObjectSpec
 from kgad.sim import frames
+from kgad import kg
 from kgad.sim.bullet import ARMS, SceneObject, Sim, add_table, gripper_geometry, make_robot
 from kgad.sim.objects import (
     box_inertia,
@@ -17,6 +18,8 @@ from kgad.sim.objects import (
     object_urdf,
     yaw_error,
 )
+
+FACTS = kg.gripper_facts(kg.load_graph(), "cube")
 
 DESIGN = Design(length=0.05, force=20.0, friction=0.6, stroke=0.08)
 OBJECTS = [
@@ -101,7 +104,7 @@ def test_jaw_alignment_and_yaw_error():
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_robot_interface(sim, arm):
-    robot = make_robot(sim, DESIGN, arm)
+    robot = make_robot(sim, DESIGN, FACTS, arm)
     target = (0.55, 0.02, 0.15)
     for yaw in (0.0, 0.4, -1.2):
         robot.reset_pose(target, yaw)
@@ -127,14 +130,16 @@ def test_robot_interface(sim, arm):
         robot.substep(1.0)
         sim.client.stepSimulation()
     ql, qr, _, _ = robot.finger_state()
-    assert ql < DESIGN.stroke / 2 - 0.005 and abs(ql - qr) < 1e-3
+    # each finger travels at the gripper's closing speed: 0.1 s of closing
+    travel = DESIGN.stroke / 2 - ql
+    assert travel == pytest.approx(FACTS.closing_speed * 24 * sim.timestep, rel=0.1) and abs(ql - qr) < 1e-3
     left, right, fl, fr = robot.contacts(sim["table"])
     assert (left, right, fl, fr) == (False, False, 0.0, 0.0)
 
 
 def test_unknown_arm(sim):
     with pytest.raises(ValueError, match="allowed: kuka, floating"):
-        make_robot(sim, DESIGN, "delta")
+        make_robot(sim, DESIGN, FACTS, "delta")
 
 
 def test_gripper_geometry_uses_density():

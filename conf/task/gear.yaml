@@ -1,7 +1,6 @@
 # Grasp the gear in its initial area, lift 0.10 m, move 0.10 m along +x, place (paper section 2.1.1).
 defaults:
   - /schema/task@_here_
-  - /schema/thresholds@thresholds   # event thresholds and design-check facts (kgad/envs/task.py)
 
 name: gear
 object: Gear          # identifier in the knowledge graph

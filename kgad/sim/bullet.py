@@ -119,6 +119,9 @@ FLOATING_MAX_FORCE = 5000.0
 SOLVER_ITERATIONS = 100
 #: Largest force of the finger coupling constraint [N].
 COUPLING_MAX_FORCE = 1000.0
+#: Target speed of the finger motors once both pads touch the object [m/s]: fast enough that the
+#: velocity motor saturates at its force limit F/2 against the blocked fingers.
+HOLD_SPEED = 1.0
 
 __all__ = [
     "ARMS",
@@ -382,6 +385,7 @@ class _Robot:
         self._vel_mode = pybullet.VELOCITY_CONTROL
         self._finger_force = [0.5 * design.force, 0.5 * design.force]
         self._closing: bool | None = None
+        self._holding = False  # both pads on the object while closing: press at the force limit
         #: the commanded wrist yaw of the current control step's goal [rad]
         self.yaw = 0.0
 
@@ -418,16 +422,29 @@ class _Robot:
         for j in self.fingers:
             c.resetJointState(self.uid, j, v, 0.0)
         self._closing = None
+        self._holding = False
 
     def grip(self, close: bool) -> None:
         """Close (toward the centre, force/2 per finger) or open (outward); only re-issued on change."""
         if close is self._closing:
             return
-        speed = -self.close_speed if close else self.open_speed
+        self._closing = close
+        self._holding = False
+        self._drive()
+
+    def _drive(self) -> None:
+        """The screw drive's command: travel at the closing speed; once both pads are on the
+        object, press with the force limit (PyBullet's velocity motor pushes with a force that
+        grows with its velocity error, so a blocked finger tracking the slow closing speed
+        would squeeze with only part of F/2; a fast target saturates it at its limit, as a
+        gripper's force control does, while the object stops the fingers)."""
+        if self._closing:
+            speed = -(HOLD_SPEED if self._holding else self.close_speed)
+        else:
+            speed = self.open_speed
         self._motor_array(
             self.uid, self.fingers, self._vel_mode, targetVelocities=[speed, speed], forces=self._finger_force
         )
-        self._closing = close
 
     def finger_state(self) -> tuple[float, float, float, float]:
         """(q_left, q_right, motor force left, motor force right)."""
@@ -473,6 +490,10 @@ class _Robot:
             if len(pts) != self._points[i]:
                 self._spread_stiffness(i, len(pts))
         self.compression = (depths[0], depths[1])
+        holding = bool(self._closing and touching[0] and touching[1])
+        if holding is not self._holding:
+            self._holding = holding
+            self._drive()
         return touching[0], touching[1], forces[0], forces[1]
 
     @property
