@@ -65,6 +65,7 @@ class GripperFacts:
         finger_modulus: elastic modulus E of the finger material [Pa].
         deflection_tolerance: largest admissible finger tip deflection [m].
         closing_speed: speed of each finger when the screw drive closes or opens [m/s].
+        pad_thickness: thickness of the elastomer pad on each finger's inner face [m].
         pad_stiffness: normal stiffness of one finger's pad, E_pad A / t_pad [N/m], or None for a
             rigid pad (then the finger's beam stiffness alone is its compliance).
     """
@@ -72,10 +73,11 @@ class GripperFacts:
     finger_modulus: float
     deflection_tolerance: float
     closing_speed: float
+    pad_thickness: float
     pad_stiffness: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("finger_modulus", "deflection_tolerance", "closing_speed", "pad_stiffness"):
+        for name in ("finger_modulus", "deflection_tolerance", "closing_speed", "pad_thickness", "pad_stiffness"):
             value = getattr(self, name)
             if value is None and name == "pad_stiffness":
                 continue

@@ -84,7 +84,11 @@ def evaluate(
     grasps: int,
     seed: int,
 ) -> EvalResult:
-    """Run the policy on ``episodes x grasps`` fresh grasp attempts seeded from ``seed``."""
+    """Run the policy on ``episodes x grasps`` fresh grasp attempts seeded from ``seed``.
+
+    ``policy`` maps a TensorDict with ``"observation"`` to one with ``"action"``; if it has a
+    ``reset()`` it is called before every grasp attempt.
+    """
     env = make_env()
     start = time.perf_counter()
     physics0 = physics_time(env)
@@ -95,12 +99,15 @@ def evaluate(
     successes = lifts = damages = slips = steps = 0
     peak = 0.0
     act = as_numpy_policy(policy)
+    reset = getattr(policy, "reset", None)  # a stateful policy (a scripted controller) restarts per grasp
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         for ep in range(episodes):
             total = 0.0
             part = dict.fromkeys(groups, 0.0)
             for g in range(grasps):
                 obs, _ = env.reset(seed=seed + EVAL_SEED_OFFSET + ep * grasps + g)
+                if callable(reset):
+                    reset()
                 done = False
                 info: dict = {}
                 while not done:

@@ -222,8 +222,7 @@ def gripper_facts(graph: rdflib.Graph, name: str) -> GripperFacts:
     The finger material's modulus, the gripper's tip-deflection tolerance and closing speed are
     required; the pad's stiffness E_pad A / t_pad is that of the object's best pad material
     (:func:`best_pad_friction`, as :func:`recommend` uses) over a square patch of the finger width,
-    with the gripper's kgad:padThickness; an object without a friction pair (or a gripper
-    without a pad thickness) gets a rigid pad.
+    with the gripper's kgad:padThickness; an object without a friction pair gets a rigid pad.
     """
     consts = gripper_constants(graph)
     gripper = _gripper(graph)
@@ -233,6 +232,7 @@ def gripper_facts(graph: rdflib.Graph, name: str) -> GripperFacts:
             ("finger_elastic_modulus", KGAD.elasticModulus),
             ("deflection_tolerance", KGAD.tipDeflectionTolerance),
             ("closing_speed", KGAD.closingSpeed),
+            ("pad_thickness", KGAD.padThickness),
         )
         if key not in consts
     ]
@@ -243,7 +243,7 @@ def gripper_facts(graph: rdflib.Graph, name: str) -> GripperFacts:
         )
     pad: float | None = None
     best = best_pad_friction(graph, name)
-    if best is not None and "pad_thickness" in consts:
+    if best is not None:
         modulus = number(graph, _pad_node(graph, best[0]), KGAD.elasticModulus, required=False)
         if modulus is not None:
             width = consts["finger_width"]
@@ -252,6 +252,7 @@ def gripper_facts(graph: rdflib.Graph, name: str) -> GripperFacts:
         finger_modulus=consts["finger_elastic_modulus"],
         deflection_tolerance=consts["deflection_tolerance"],
         closing_speed=consts["closing_speed"],
+        pad_thickness=consts["pad_thickness"],
         pad_stiffness=pad,
     )
 

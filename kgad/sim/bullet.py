@@ -105,6 +105,10 @@ PALM_MASS = 0.25
 MIN_FINGER_MASS = 0.005
 #: Height of the TCP above the fingertips [m] (or half the finger length if that is smaller).
 TCP_ABOVE_TIP = 0.01
+#: The pad ends this far above the fingertip, so the tip itself is the rigid finger [m].
+PAD_TIP_GAP = 0.002
+#: Density of the elastomer pads [kg/m^3] (rubbers and polyurethanes are 0.9-1.3 t/m^3).
+PAD_DENSITY = 1100.0
 #: Link-7 orientation with the gripper pointing down and the jaws closing along world y.
 DOWN = (0.0, 1.0, 0.0, 0.0)
 #: A rest pose of the arm with the elbow up, used as the IK seed and the null-space rest pose.
@@ -112,7 +116,7 @@ ARM_REST = (0.0, 0.55, 0.0, -1.45, 0.0, 1.15, 0.0)
 #: The robot kinds :func:`make_robot` builds.
 ARMS: tuple[str, ...] = ("kuka", "floating")
 #: Largest force of the floating gripper's world constraint [N].
-FLOATING_MAX_FORCE = 5000.0
+FLOATING_MAX_FORCE = 200.0
 #: Constraint-solver iterations per step. PyBullet's default 50 leaves the coupled finger motors
 #: short of their force limit when squeezing a heavy object (about 70% of F for the 1.5 kg cube);
 #: 100 lets them saturate, so the clamping force is F.
@@ -148,21 +152,28 @@ def _template() -> Template:
     return Template(path.read_text())
 
 
-def gripper_geometry(design: Design) -> dict[str, float]:
+def gripper_geometry(design: Design, pad_thickness: float) -> dict[str, float]:
     """Derived dimensions of the gripper [m, kg] (in the palm frame, z from flange toward tips)."""
     h, x_w, length, stroke = design.finger_thickness, design.finger_width, design.length, design.stroke
     palm_x = max(x_w, 0.04)
-    palm_y = stroke + 2.0 * h + 0.01
+    palm_y = stroke + 2.0 * (h + pad_thickness) + 0.01
     finger_mass = max(design.finger_density * length * x_w * h, MIN_FINGER_MASS)
     tcp_above_tip = min(TCP_ABOVE_TIP, 0.5 * length)
+    pad_length = max(length - PAD_TIP_GAP, 0.5 * length)
     return {
+        "pad_thickness": pad_thickness,
+        "pad_length": pad_length,
+        "pad_tip_gap": length - pad_length,
+        "pad_cy": 0.5 * pad_thickness,
+        "pad_cz": 0.5 * pad_length,
+        "pad_mass": max(PAD_DENSITY * pad_length * x_w * pad_thickness, 1e-4),
         "palm_x": palm_x,
         "palm_y": palm_y,
         "palm_z": PALM_THICKNESS,
         "palm_cz": 0.5 * PALM_THICKNESS,
         "palm_mass": PALM_MASS,
         "finger_mass": finger_mass,
-        "finger_cy": 0.5 * h,
+        "finger_cy": pad_thickness + 0.5 * h,
         "finger_cz": 0.5 * length,
         "half_stroke": 0.5 * stroke,
         "tcp_above_tip": tcp_above_tip,
@@ -172,11 +183,12 @@ def gripper_geometry(design: Design) -> dict[str, float]:
     }
 
 
-def gripper_urdf(design: Design) -> str:
+def gripper_urdf(design: Design, pad_thickness: float) -> str:
     """The gripper URDF text (a standalone ``<robot>``) filled from the template."""
-    g = gripper_geometry(design)
+    g = gripper_geometry(design, pad_thickness)
     pi = box_inertia(g["palm_mass"], g["palm_x"], g["palm_y"], g["palm_z"])
     fi = box_inertia(g["finger_mass"], design.finger_width, design.finger_thickness, design.length)
+    di = box_inertia(g["pad_mass"], design.finger_width, pad_thickness, g["pad_length"])
     values = {
         **{k: f"{v:.9g}" for k, v in g.items()},
         "length": f"{design.length:.9g}",
@@ -194,17 +206,20 @@ def gripper_urdf(design: Design) -> str:
         "finger_ixx": f"{fi[0]:.9g}",
         "finger_iyy": f"{fi[1]:.9g}",
         "finger_izz": f"{fi[2]:.9g}",
+        "pad_ixx": f"{di[0]:.9g}",
+        "pad_iyy": f"{di[1]:.9g}",
+        "pad_izz": f"{di[2]:.9g}",
     }
     return _template().substitute(values)
 
 
-def robot_urdf(design: Design, visuals: bool = True) -> str:
+def robot_urdf(design: Design, pad_thickness: float, visuals: bool = True) -> str:
     """One URDF: the pybullet_data KUKA iiwa (mesh paths made absolute) with the gripper fixed to
     ``lbr_iiwa_link_7`` at the flange. Loaded as one rigid multibody (no constraint drift)."""
     kuka_dir = Path(pybullet_data.getDataPath()) / "kuka_iiwa"
     kuka = (kuka_dir / "model.urdf").read_text()
     kuka = kuka.replace('filename="meshes/', f'filename="{kuka_dir / "meshes"}/')
-    gripper = gripper_urdf(design)
+    gripper = gripper_urdf(design, pad_thickness)
     body = gripper[gripper.index(">", gripper.index("<robot")) + 1 : gripper.rindex("</robot>")]
     mount = (
         '  <joint name="gripper_mount" type="fixed">\n'
@@ -362,7 +377,7 @@ class _Robot:
         self.sim = sim
         self.design = design
         self.facts = facts
-        self.geometry = gripper_geometry(design)
+        self.geometry = gripper_geometry(design, facts.pad_thickness)
         self.close_speed = facts.closing_speed
         self.open_speed = facts.closing_speed  # the same screw drive both ways
         beam = cantilever_stiffness(facts.finger_modulus, design.finger_width, design.finger_thickness, design.length)
@@ -402,7 +417,10 @@ class _Robot:
         self.tcp = links["gripper_tcp"]
         self.palm = -1 if "gripper_palm" not in links else links["gripper_palm"]
         self.fingers = [self.left, self.right]
-        for link in self.fingers:
+        self.pads = [links["gripper_left_pad"], links["gripper_right_pad"]]
+        #: contact link -> finger (0 left, 1 right): the pad and the rigid finger behind it
+        self._side = {self.left: 0, self.pads[0]: 0, self.right: 1, self.pads[1]: 1}
+        for link in (*self.fingers, *self.pads):
             c.changeDynamics(uid, link, lateralFriction=self.design.friction, spinningFriction=0.0, rollingFriction=0.0)
         self._change_dynamics = functools.partial(pybullet.changeDynamics, physicsClientId=self.sim.id)
         self._points = [0, 0]
@@ -462,7 +480,7 @@ class _Robot:
         self._points[finger] = points
         self._change_dynamics(
             self.uid,
-            self.fingers[finger],
+            self.pads[finger],
             contactStiffness=self.stiffness / points,
             contactDamping=self.damping / points,
         )
@@ -474,21 +492,23 @@ class _Robot:
         :attr:`compression` and spreads each finger's stiffness over its contact points.
         """
         forces = [0.0, 0.0]
-        depths = [0.0, 0.0]
+        depth = [0.0, 0.0]
+        pad_points = [0, 0]
         touching = [False, False]
-        for i, link in enumerate(self.fingers):
-            pts = self._contacts(bodyA=self.uid, bodyB=body, linkIndexA=link)
-            if not pts:
+        side, pads = self._side, self.pads
+        for pt in self._contacts(bodyA=self.uid, bodyB=body):
+            i = side.get(pt[3])
+            if i is None:  # the palm or the arm
                 continue
             touching[i] = True
-            f = depth = 0.0
-            for pt in pts:
-                f += pt[9]
-                depth -= pt[8]
-            forces[i] = f
-            depths[i] = max(depth / len(pts), 0.0)
-            if len(pts) != self._points[i]:
-                self._spread_stiffness(i, len(pts))
+            forces[i] += pt[9]
+            if pt[3] == pads[i]:
+                pad_points[i] += 1
+                depth[i] -= pt[8]
+        depths = [max(depth[i] / pad_points[i], 0.0) if pad_points[i] else 0.0 for i in range(2)]
+        for i in range(2):
+            if pad_points[i] and pad_points[i] != self._points[i]:
+                self._spread_stiffness(i, pad_points[i])
         self.compression = (depths[0], depths[1])
         holding = bool(self._closing and touching[0] and touching[1])
         if holding is not self._holding:
@@ -537,7 +557,7 @@ class KukaArm(_Robot):
     ) -> None:
         super().__init__(sim, design, facts)
         c = sim.client
-        uid = _load_urdf_text(sim, robot_urdf(design, visuals=visuals), "kgad_robot_", basePosition=[0, 0, 0], useFixedBase=True)
+        uid = _load_urdf_text(sim, robot_urdf(design, facts.pad_thickness, visuals=visuals), "kgad_robot_", basePosition=[0, 0, 0], useFixedBase=True)
         self.uid = sim.add(name, uid)
         self._setup_gripper()
         self.arm_joints: list[int] = []
@@ -653,7 +673,7 @@ class FloatingGripper(_Robot):
         self._tcp_from_com = g["tcp_z"] - g["palm_cz"]
         orn = frames.down(0.0)
         base = self._com_position(start)
-        uid = _load_urdf_text(sim, gripper_urdf(design), "kgad_gripper_", basePosition=list(base), baseOrientation=list(orn))
+        uid = _load_urdf_text(sim, gripper_urdf(design, facts.pad_thickness), "kgad_gripper_", basePosition=list(base), baseOrientation=list(orn))
         self.uid = sim.add(name, uid)
         self._setup_gripper()
         c = sim.client
