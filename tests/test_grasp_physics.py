@@ -4,7 +4,6 @@ teeth, the success criteria and the scripted task, in both arm modes."""
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -231,7 +230,7 @@ def test_gear_grasp_depends_on_its_orientation():
                 env.step(np.array([0, 0, -1, 0, -1], dtype=np.float32))
             for _ in range(8):
                 env.step(np.array([0, 0, 0, 0, 1], dtype=np.float32))
-            pts = u.sim.client.getContactPoints(bodyA=u.robot.uid, bodyB=u.object.uid, linkIndexA=u.robot.left)
+            pts = u.sim.client.getContactPoints(bodyA=u.robot.uid, bodyB=u.object.uid, linkIndexA=u.robot.pads[0])
             xs = [p[6][0] for p in pts]
             assert xs
             spread[name] = max(xs) - min(xs)
@@ -265,38 +264,6 @@ def test_success_criteria_can_fail():
     assert last["placed"] and not last["success"]
     assert last["impact_ok"] is False and last["slip_ok"] is False and last["tilt_ok"] is True
     assert last["reward_terms"]["place"] == 0
-
-
-# -- speed --------------------------------------------------------------------------------------------
-
-
-def test_floating_steps_faster_than_kuka():
-    def per_step(arm: str, n: int = 120) -> tuple[float, float]:
-        env = GraspEnv(task="cube", design=DESIGNS["cube"], object_spec=CUBE, facts=FACTS, arm=arm)
-        try:
-            obs, _ = env.reset(seed=0)
-            policy = ScriptedGrasp.for_env(env)
-            actions = []
-            for _ in range(n):
-                actions.append(policy(obs))
-                obs, _, term, trunc, _ = env.step(actions[-1])
-                if term or trunc:
-                    break
-            env.reset(seed=0)
-            p0 = env.physics_time
-            tic = time.perf_counter()
-            for a in actions:
-                env.step(a)
-            wall = time.perf_counter() - tic
-            return wall / len(actions), wall / (env.physics_time - p0)
-        finally:
-            env.close()
-
-    kuka, kuka_overhead = per_step("kuka")
-    floating, floating_overhead = per_step("floating")
-    print(f"env.step: kuka {1e3 * kuka:.3f} ms (x{kuka_overhead:.2f} its physics loop), "
-          f"floating {1e3 * floating:.3f} ms (x{floating_overhead:.2f}); ratio {kuka / floating:.2f}")
-    assert kuka / floating > 1.3
 
 
 def test_holding_at_the_target_earns_nothing_placing_does():

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
+from kgad import kg
 from kgad.design import Design, ObjectSpec
 from kgad.sim import frames
-from kgad import kg
 from kgad.sim.bullet import ARMS, SceneObject, Sim, add_table, gripper_geometry, make_robot
 from kgad.sim.objects import (
     box_inertia,
@@ -143,7 +143,7 @@ def test_unknown_arm(sim):
 
 
 def test_gripper_geometry_uses_density():
-    g = gripper_geometry(DESIGN.replace(finger_density=1000.0))
+    g = gripper_geometry(DESIGN.replace(finger_density=1000.0), FACTS.pad_thickness)
     assert g["finger_mass"] == pytest.approx(1000.0 * 0.05 * 0.02 * 0.01)
 
 

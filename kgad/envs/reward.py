@@ -25,8 +25,8 @@ the design checks are the task's (:class:`kgad.envs.task.TaskThresholds`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np

@@ -37,6 +37,7 @@ deflection (:attr:`_Robot.tip_deflection`), critically damped with the finger's 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
@@ -44,11 +45,9 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from string import Template
-
-import contextlib
-from collections.abc import Callable, Iterator
 
 import numpy as np
 
