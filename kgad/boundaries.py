@@ -66,6 +66,8 @@ class Sweep:
     task: str
     parameter: str
     recommended: float
+    graph_range: tuple[float, float]  #: the graph's feasible range at the recommended design
+    graph_constraints: tuple[str, str]  #: the rules that set its lower and upper end
     points: list[Point] = field(default_factory=list)
     boundaries: list[dict[str, Any]] = field(default_factory=list)
 
@@ -88,8 +90,18 @@ def measure(task: str, parameter: str, value: float, seeds: int, overrides: list
 
 
 def sweep(task: str, parameter: str, seeds: int, overrides: list[str]) -> Sweep:
-    base = probe([f"task={task}", "seed=0", *overrides])
-    out = Sweep(task, parameter, float(base["design"][parameter]))
+    from kgad import kg
+
+    graph = kg.load_graph()
+    recommended = kg.recommend(graph, task)
+    bound = kg.design_bounds(graph, task, recommended)[parameter]
+    out = Sweep(
+        task,
+        parameter,
+        float(getattr(recommended, parameter)),
+        (bound.lower, bound.upper),
+        (bound.lower_constraint, bound.upper_constraint),
+    )
     for value in grid(parameter):
         out.points.append(measure(task, parameter, value, seeds, overrides))
         p = out.points[-1]
@@ -112,6 +124,11 @@ def sweep(task: str, parameter: str, seeds: int, overrides: list[str]) -> Sweep:
     return out
 
 
+def _rule(constraint: str) -> str:
+    """The rule's name of a bound's constraint text (``... (kgad:ForceLaw)`` -> ``kgad:ForceLaw``)."""
+    return constraint.rsplit("(", 1)[-1].rstrip(")") if constraint.endswith(")") else constraint
+
+
 def markdown(sweeps: list[Sweep]) -> str:
     """One table per task: each parameter's grid with success and the two reward parts."""
     lines: list[str] = []
@@ -122,9 +139,14 @@ def markdown(sweeps: list[Sweep]) -> str:
             unit = "" if UNITS[s.parameter] == "1" else f" {UNITS[s.parameter]}"
             for p in s.points:
                 lines.append(f"| {s.parameter} | {p.value:.4g}{unit} | {p.success:.2f} | {p.task_reward:.2f} | {p.design_cost:.2f} |")
-        bounds = [f"{s.parameter} {b['side']} boundary in ({min(b['fails_at'], b['succeeds_at']):.4g}, "
-                  f"{max(b['fails_at'], b['succeeds_at']):.4g})" for s in sweeps if s.task == task for b in s.boundaries]
-        lines += ["", "Boundaries found: " + ("; ".join(bounds) if bounds else "none in the sweep") + ".", ""]
+        lines += ["", "| parameter | recommended | boundaries the physics puts (fails .. succeeds) | graph's range (its rules) |",
+                  "|---|---|---|---|"]
+        for s in (s for s in sweeps if s.task == task):
+            found = "; ".join(f"{b['side']}: {b['fails_at']:.4g} .. {b['succeeds_at']:.4g}" for b in s.boundaries)
+            lines.append(f"| {s.parameter} | {s.recommended:.4g} | {found or 'none in the sweep'} | "
+                         f"[{s.graph_range[0]:.4g}, {s.graph_range[1]:.4g}] ({_rule(s.graph_constraints[0])}, "
+                         f"{_rule(s.graph_constraints[1])}) |")
+        lines.append("")
     return "\n".join(lines)
 
 

@@ -12,6 +12,11 @@ import math
 G = 9.81
 
 
+def required_capacity(mass: float, accel: float, safety: float, g: float = G) -> float:
+    """Tangential load the grip must hold when lifting with acceleration a: m (g + a) s  [N]."""
+    return mass * (g + accel) * safety
+
+
 def min_clamping_force(mass: float, accel: float, safety: float, friction: float, g: float = G) -> float:
     """Least total clamping force F so friction holds the load: F >= m (g + a) s / mu  [N].
 
@@ -19,7 +24,7 @@ def min_clamping_force(mass: float, accel: float, safety: float, friction: float
     """
     if friction <= 0:
         raise ValueError(f"friction={friction!r} must be positive")
-    return mass * (g + accel) * safety / friction
+    return required_capacity(mass, accel, safety, g) / friction
 
 
 def min_friction(mass: float, accel: float, safety: float, force: float, g: float = G) -> float:

@@ -69,3 +69,17 @@ def test_the_evaluation_reward_splits_into_task_design_and_action():
     assert r.task_reward > 14  # every bonus of a clean grasp-carry-place
     assert r.damage_rate == 0 and r.slip_rate == 0 and r.lift_rate == 1
     assert r.peak_force == pytest.approx(80, rel=0.15)  # the clamping force the design states
+
+
+def test_a_graph_profile_may_not_change_the_tasks_events():
+    """The training reward may take the graph's weights and design-check facts, never an event
+    threshold: that would change the task the policy is trained on, not its reward."""
+    from kgad.cell import graph_reward
+    from kgad.envs import RewardConfig
+    from kgad.envs.task import TaskThresholds
+    from kgad.kg import GraphError
+
+    reward, th = graph_reward(RewardConfig(), TaskThresholds(), {"alignment_bonus": 2.0, "safety_distance": 0.01})
+    assert reward.alignment_bonus == 2.0 and th.safety_distance == 0.01
+    with pytest.raises(GraphError, match="place_tolerance"):
+        graph_reward(RewardConfig(), TaskThresholds(), {"place_tolerance": 0.05})

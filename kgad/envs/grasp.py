@@ -305,10 +305,9 @@ class GraspEnv(gym.Env):
         roll, pitch, yaw = self.object._euler(orn)
         uid = self.object.uid
         cl, cr, fl, fr = robot.contacts(uid)
-        palm = robot.palm_force(uid) if self.object_spec.damage_force is not None else 0.0
         self._tcp_pose = (tcp, tcp_q)
         self._obj_pose = (pos, orn)
-        self._forces = (fl, fr, palm)
+        self._forces = (fl, fr, robot.palm_force)
         rel_yaw = wrap_angle(yaw - frames.jaw_yaw(tcp_q))
         obs = np.array(
             (*tcp, *vel, ql + qr, *pos, roll, pitch, rel_yaw, float(cl), float(cr)), dtype=np.float32

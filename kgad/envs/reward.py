@@ -33,7 +33,14 @@ import numpy as np
 
 from kgad.design import PARAMETERS, Bound, Design, GripperFacts, ObjectSpec
 from kgad.envs.task import TaskThresholds
-from kgad.mechanics import G, friction_capacity, min_finger_length, min_stroke, tip_deflection
+from kgad.mechanics import (
+    G,
+    friction_capacity,
+    min_finger_length,
+    min_stroke,
+    required_capacity,
+    tip_deflection,
+)
 
 #: Names of the reward terms, in the order they are reported in ``info["reward_terms"]``.
 TERM_NAMES: tuple[str, ...] = (
@@ -234,16 +241,11 @@ def feasibility_term(feasible: bool, cfg: RewardConfig) -> float:
     return cfg.feasibility_reward if feasible else -cfg.infeasibility_penalty
 
 
-def required_capacity(spec: ObjectSpec, cfg: TaskThresholds, g: float = G) -> float:
-    """Tangential load the grip must hold: m (g + a) s  [N]."""
-    return spec.mass * (g + cfg.accel) * cfg.safety
-
-
 def constraint_penalty(
     design: Design, spec: ObjectSpec, checks: TaskThresholds, cfg: RewardConfig, g: float = G
 ) -> float:
     """Penalty (<= 0) when the friction capacity mu*F falls short of m (g + a) s."""
-    need = required_capacity(spec, checks, g)
+    need = required_capacity(spec.mass, checks.accel, checks.safety, g)
     have = friction_capacity(design.friction, design.force)
     if have >= need:
         return 0.0

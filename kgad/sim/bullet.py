@@ -122,6 +122,10 @@ FLOATING_MAX_FORCE = 200.0
 SOLVER_ITERATIONS = 100
 #: Largest force of the finger coupling constraint [N].
 COUPLING_MAX_FORCE = 1000.0
+#: IK iterations per control step. Measured over a 200-step path with the wrist turning: 20 leave
+#: 0.74 mm mean and 1.0 mm largest TCP error at 0.12 ms; 10 leave 0.92 mm mean but 5 mm outliers at
+#: 0.06 ms; 5 leave 13 mm outliers. The IK is half of the KUKA env.step's overhead on the egg.
+IK_ITERATIONS = 20
 #: Target speed of the finger motors once both pads touch the object [m/s]: fast enough that the
 #: velocity motor saturates at its force limit F/2 against the blocked fingers.
 HOLD_SPEED = 1.0
@@ -391,6 +395,8 @@ class _Robot:
         self._points = [0, 0]
         #: mean pad penetration of each finger's contact points at the last :meth:`contacts` [m]
         self.compression = (0.0, 0.0)
+        #: normal force of the palm on the body of the last :meth:`contacts` [N]
+        self.palm_force = 0.0
         cid = sim.id
         self._link_state = functools.partial(pybullet.getLinkState, physicsClientId=cid)
         self._joint_states = functools.partial(pybullet.getJointStates, physicsClientId=cid)
@@ -488,16 +494,21 @@ class _Robot:
         """(left finger touches body, right finger touches body, left normal force, right normal force) [N].
 
         The total clamping force is the sum of the two normal forces. Also updates
-        :attr:`compression` and spreads each finger's stiffness over its contact points.
+        :attr:`compression`, :attr:`palm_force` (the palm's normal force on ``body``: a finger too
+        short presses the palm on the object) and spreads each finger's stiffness over its pad's
+        contact points.
         """
         forces = [0.0, 0.0]
         depth = [0.0, 0.0]
         pad_points = [0, 0]
         touching = [False, False]
-        side, pads = self._side, self.pads
+        side, pads, palm_link = self._side, self.pads, self.palm
+        palm = 0.0
         for pt in self._contacts(bodyA=self.uid, bodyB=body):
             i = side.get(pt[3])
             if i is None:  # the palm or the arm
+                if pt[3] == palm_link:
+                    palm += pt[9]
                 continue
             touching[i] = True
             forces[i] += pt[9]
@@ -509,6 +520,7 @@ class _Robot:
             if pad_points[i] and pad_points[i] != self._points[i]:
                 self._spread_stiffness(i, pad_points[i])
         self.compression = (depths[0], depths[1])
+        self.palm_force = palm
         holding = bool(self._closing and touching[0] and touching[1])
         if holding is not self._holding:
             self._holding = holding
@@ -519,10 +531,6 @@ class _Robot:
     def tip_deflection(self) -> float:
         """Beam bending at the tips now: the mean compression of both fingers times the beam's share [m]."""
         return 0.5 * (self.compression[0] + self.compression[1]) * self.beam_share
-
-    def palm_force(self, body: int) -> float:
-        """Normal force of the palm on ``body`` [N] (a finger too short presses the palm on the object)."""
-        return float(sum(pt[9] for pt in self._contacts(bodyA=self.uid, bodyB=body, linkIndexA=self.palm)))
 
     def touches(self, body: int) -> bool:
         """Whether any part of the gripper is in contact with (or within 0 m of) ``body``."""
@@ -586,7 +594,7 @@ class KukaArm(_Robot):
         self._q_cmd: list[float] = list(ARM_REST)
 
     # -- arm --------------------------------------------------------------------------------------
-    def ik(self, position, yaw: float = 0.0, iterations: int = 20, threshold: float = 1e-4) -> list[float]:
+    def ik(self, position, yaw: float = 0.0, iterations: int = IK_ITERATIONS, threshold: float = 1e-4) -> list[float]:
         """Arm joint angles putting the TCP at ``position`` pointing down at wrist ``yaw`` (one IK solve)."""
         q = self._ik(
             self.uid,
