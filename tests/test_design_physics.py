@@ -127,3 +127,15 @@ def test_probe_json_has_the_design_measures_and_only_finite_numbers():
         report["task_reward"] + report["design_cost"] + report["reward_terms"]["action"]
     )
     assert all(math.isfinite(v) for v in report["reward_terms"].values())
+
+
+def test_a_rigid_box_needs_no_finger_depth_so_its_length_optimum_is_the_design_cost():
+    """The physics puts no length boundary for the cube inside the generic range: friction on a
+    flat face holds it with a finger of the range's lower end (3 cm: about 2 cm of pad, against the
+    graph's FingerReach bound of 5 cm); what a longer finger changes is its cost (material, bending)."""
+    shortest, short, long_ = (grasp("cube", f"design.length={L}") for L in (0.03, 0.05, 0.09))
+    assert all(r["success"] for r in shortest + short + long_)
+    assert shortest[0]["task_reward"] == pytest.approx(long_[0]["task_reward"], abs=0.5)
+    assert short[0]["design_cost"] > long_[0]["design_cost"]
+    # the reward's geometric-feasibility rule (pads over half the height) still charges 3 cm
+    assert shortest[0]["reward_terms"]["feasibility"] < 0 < short[0]["reward_terms"]["feasibility"]

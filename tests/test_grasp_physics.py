@@ -85,7 +85,7 @@ def lifts(task: str, friction: float, force: float, arm: str) -> bool:
 @pytest.mark.parametrize("arm", ARMS)
 @pytest.mark.parametrize("task", ["cube", "gear"])
 def test_friction_law_least_lifting_force(task, arm):
-    """Bisection on F (6 steps in [0.5, 2] m g / mu) finds the least lifting force within 20% of m g / mu."""
+    """Bisection on F (6 steps in [0.5, 2] m g / mu) finds the least lifting force within 10% of m g / mu."""
     found = {}
     for mu in (0.3, 0.6, 1.0):
         ref = SPECS[task].mass * G / mu
@@ -99,7 +99,7 @@ def test_friction_law_least_lifting_force(task, arm):
                 lo = mid
         found[mu] = hi
     for mu, ratio in found.items():
-        assert ratio == pytest.approx(1.0, abs=0.2), (mu, found)
+        assert ratio == pytest.approx(1.0, abs=0.1), (mu, found)
 
 
 def test_enough_force_lifts_the_cube():
