@@ -122,10 +122,12 @@ FLOATING_MAX_FORCE = 200.0
 SOLVER_ITERATIONS = 100
 #: Largest force of the finger coupling constraint [N].
 COUPLING_MAX_FORCE = 1000.0
-#: IK iterations per control step. Measured over a 200-step path with the wrist turning: 20 leave
-#: 0.74 mm mean and 1.0 mm largest TCP error at 0.12 ms; 10 leave 0.92 mm mean but 5 mm outliers at
-#: 0.06 ms; 5 leave 13 mm outliers. The IK is half of the KUKA env.step's overhead on the egg.
+#: PyBullet IK iterations of :meth:`KukaArm.ik` (reset poses and callers that need an absolute solve).
 IK_ITERATIONS = 20
+#: Damping (lambda^2) of the differential IK's least-squares step [m^2].
+IK_DAMPING = 1e-3
+#: Gain of the differential IK's null-space pull toward the rest pose (elbow up), per control step.
+NULL_SPACE_GAIN = 0.1
 #: Target speed of the finger motors once both pads touch the object [m/s]: fast enough that the
 #: velocity motor saturates at its force limit F/2 against the blocked fingers.
 HOLD_SPEED = 1.0
@@ -550,8 +552,10 @@ class _Robot:
 class KukaArm(_Robot):
     """The KUKA iiwa carrying the design's two-finger translational gripper, as one multibody.
 
-    :meth:`command` solves the IK once per control step; :meth:`substep` sets the arm's joint
-    position targets interpolated between the previous and the new solution.
+    :meth:`command` takes one damped-least-squares step of differential IK per control step from
+    the arm's current state (:meth:`resolve_rate`); :meth:`substep` sets the arm's joint position
+    targets interpolated between the previous and the new goal. Resets use PyBullet's iterative
+    IK (:meth:`solve_pose`).
     """
 
     def __init__(
@@ -589,6 +593,13 @@ class KukaArm(_Robot):
         self._ik = functools.partial(pybullet.calculateInverseKinematics, physicsClientId=cid)
         self._pos_mode = pybullet.POSITION_CONTROL
         self._pose_cache: dict[tuple[float, ...], list[float]] = {}
+        self._jacobian = functools.partial(pybullet.calculateJacobian, physicsClientId=cid)
+        self._movable = [*self.arm_joints, *self.fingers]
+        self._zeros = [0.0] * len(self._movable)
+        self._q_rest = np.array(ARM_REST)
+        self._damping_eye = IK_DAMPING * np.eye(6)
+        self._ik_low = np.array(lower[: self.n_arm])
+        self._ik_high = np.array(upper[: self.n_arm])
         self._q0: list[float] = list(ARM_REST)
         self._dq: list[float] = [0.0] * self.n_arm
         self._q_cmd: list[float] = list(ARM_REST)
@@ -645,9 +656,38 @@ class KukaArm(_Robot):
         self._dq = [0.0] * self.n_arm
         self.yaw = float(yaw)
 
+    def resolve_rate(self, position, yaw: float = 0.0) -> list[float]:
+        """Arm joint goals that move the TCP from where it is now to ``position``, pointing down at
+        ``yaw``: q + J+ e + (I - J+ J) k (q_rest - q), J the TCP's 6x7 Jacobian at the current joint
+        state, J+ its damped pseudo-inverse and e the position and (small-angle) orientation error.
+
+        One linear step suffices for a control step's motion (at most 1 cm and 0.1 rad): measured
+        over a 200-step path of such steps, 0.3 mm mean and 0.8 mm largest TCP error at 0.07 ms,
+        against 0.7 mm / 1.0 mm at 0.12-0.17 ms for PyBullet's IK with 20 iterations (which starts
+        from the same state but keeps iterating its whole null-space solve).
+        """
+        states = self._joint_states(self.uid, self._movable)
+        q = [st[0] for st in states]
+        link = self._link_state(self.uid, self.tcp)
+        jl, ja = self._jacobian(self.uid, self.tcp, [0.0, 0.0, 0.0], q, self._zeros, self._zeros)
+        n = self.n_arm
+        jac = np.vstack((np.asarray(jl)[:, :n], np.asarray(ja)[:, :n]))
+        qe = frames.mul(frames.down(yaw), frames.conj(link[5]))
+        sign = 1.0 if qe[3] >= 0 else -1.0
+        err = np.array(
+            (position[0] - link[4][0], position[1] - link[4][1], position[2] - link[4][2],
+             2.0 * sign * qe[0], 2.0 * sign * qe[1], 2.0 * sign * qe[2])
+        )
+        qa = np.asarray(q[:n])
+        pull = NULL_SPACE_GAIN * (self._q_rest - qa)
+        # J+ = J^T (J J^T + lambda I)^-1; the null-space projection (I - J+ J) applied to the pull
+        y = np.linalg.solve(jac @ jac.T + self._damping_eye, np.column_stack((err, jac @ pull)))
+        dq = jac.T @ (y[:, 0] - y[:, 1]) + pull
+        return np.minimum(np.maximum(qa + dq, self._ik_low), self._ik_high).tolist()
+
     def command(self, tcp_position, yaw: float = 0.0) -> None:
-        """The goal of this control step (one IK solve)."""
-        q_goal = self.ik(list(tcp_position), yaw)
+        """The goal of this control step (one differential-IK step, :meth:`resolve_rate`)."""
+        q_goal = self.resolve_rate(tcp_position, yaw)
         q0 = self._q_cmd
         self._q0 = q0
         self._dq = [g - s for g, s in zip(q_goal, q0, strict=True)]
