@@ -117,7 +117,7 @@ class BudgetConfig:
 class Arm(enum.Enum):
     """What carries the gripper in the simulation."""
 
-    kuka = "kuka"  #: the KUKA LBR iiwa 7 R800 of the paper, one IK solve per control step.
+    kuka = "kuka"  #: the KUKA LBR iiwa 7 R800 of the paper, one differential-IK step per control step.
     floating = "floating"  #: the gripper alone, driven by a constraint (faster; same task).
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from kgad import kg
 from kgad.envs import GraspEnv
-from kgad.mechanics import G, tip_deflection
+from kgad.mechanics import G, closing_time, tip_deflection
 from kgad.probe import probe
 
 GRAPH = kg.load_graph()
@@ -103,7 +103,9 @@ def test_force_below_the_weight_over_friction_slips(task):
 def test_a_larger_stroke_costs_closing_time():
     narrow, wide = (grasp("cube", f"design.stroke={s}", seeds=1)[0] for s in (0.09, 0.15))
     facts = kg.gripper_facts(GRAPH, "cube")
-    extra_steps = (0.15 - 0.09) / (2 * facts.closing_speed) * 20  # 20 control steps per second
+    width = SPECS["cube"].grasp_width
+    extra = closing_time(0.15, width, facts.closing_speed) - closing_time(0.09, width, facts.closing_speed)
+    extra_steps = extra * 20  # 20 control steps per second
     assert wide["steps_to_grasp"] - narrow["steps_to_grasp"] == pytest.approx(extra_steps, abs=2)
 
 

@@ -341,13 +341,19 @@ def test_render_rgb_array():
         env.close()
 
 
-def test_the_env_needs_its_facts_and_never_loads_the_graph():
-    with pytest.raises(TypeError, match="design"):
-        GraspEnv(task="cube")
+def test_the_env_needs_its_facts_and_never_loads_the_graph(monkeypatch):
+    def no_graph(*args, **kwargs):
+        raise AssertionError("the env loaded the graph")
+
+    monkeypatch.setattr(kg, "load_graph", no_graph)
+    with pytest.raises(TypeError, match="facts"):
+        GraspEnv(task="cube", design=DESIGNS["cube"], object_spec=SPECS["cube"])
+    make("cube").close()  # with its facts it builds, and never asks the graph
 
 
-def test_kg_prior_changes_the_reward_not_the_task():
-    """An on/off ablation with the same design grasps at the same height; only reward fields differ."""
+def test_kg_prior_on_and_off_evaluate_the_same_design_in_the_same_env():
+    """The evaluation env of an on/off ablation with the same design is the same task with the same
+    reward (the graph shapes only the training reward, tests/test_yardstick.py)."""
     from hydra import compose, initialize_config_dir
 
     from kgad.cell import make_env_factory, resolve_cell

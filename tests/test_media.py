@@ -7,10 +7,9 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-import pytest
 
 from kgad.envs import media
-from kgad.envs.media import DEFAULT_SIZE, DEFAULT_VIEW, annotate, follow_view, overlay_text, phase_of
+from kgad.envs.media import DEFAULT_SIZE, DEFAULT_VIEW, annotate, follow_view, overlay_text
 
 CORNER = (slice(0, 30), slice(0, 120))  # rows, columns of the overlay's box
 
@@ -20,27 +19,10 @@ def _grey(height: int = 360, width: int = 480) -> np.ndarray:
     return rng.integers(90, 170, size=(height, width, 3), dtype=np.uint8)
 
 
-@pytest.mark.parametrize(
-    ("info", "phase"),
-    [
-        ({}, "approach"),
-        ({"grasped": False, "lifted": False}, "approach"),
-        ({"grasped": True}, "grasped"),
-        ({"grasped": True, "lifted": True}, "lifted"),
-        ({"grasped": True, "lifted": True, "moved": True}, "carried"),
-        ({"grasped": True, "lifted": True, "moved": True, "placed": True}, "placed"),
-        ({"grasped": True, "lifted": True, "placed": True, "damaged": True}, "damaged"),
-        ({"phase": "release", "grasped": True, "damaged": True}, "release"),
-    ],
-)
-def test_phase_of(info, phase):
-    assert phase_of(info) == phase
-
-
 def test_overlay_text():
-    text = overlay_text(3, {"grasped": True, "grip_force": 41.0, "peak_force": 45.25})
+    text = overlay_text(3, {"phase": "grasped", "grip_force": 41.0, "peak_force": 45.25})
     assert text.splitlines() == ["step 3  grasped", "grip 41.0 N  peak 45.2 N"]
-    assert overlay_text(0, {}).splitlines() == ["step 0  approach", "grip - N"]
+    assert overlay_text(0, {}).splitlines() == ["step 0  -", "grip - N"]
 
 
 def test_annotate_marks_top_left_only():
@@ -83,12 +65,10 @@ def _make_env() -> Any:
 
     spec = ObjectSpec("Cube", "box", (0.08, 0.08, 0.08), 1.5)
     design = Design(length=0.06, force=80.0, friction=0.5, stroke=0.10)
-    try:
-        return GraspEnv(
-            task="cube", design=design, object_spec=spec, bounds={}, max_episode_steps=20, arm="floating"
-        )
-    except TypeError as exc:
-        pytest.skip(f"GraspEnv constructor signature changed: {exc}")
+    from kgad import kg
+
+    facts = kg.gripper_facts(kg.load_graph(), "cube")
+    return GraspEnv(task="cube", design=design, object_spec=spec, facts=facts, max_episode_steps=20, arm="floating")
 
 
 def test_record_gif_size_and_overlay(tmp_path, monkeypatch):

@@ -96,7 +96,7 @@ def evaluate(
     groups = {"task": TASK_TERMS, "design": DESIGN_TERMS, "action": EFFORT_TERMS}
     sums: list[float] = []
     parts: dict[str, list[float]] = {k: [] for k in groups}
-    successes = lifts = damages = slips = steps = 0
+    successes = lifts = damages = slips = grasped = steps = 0
     peak = 0.0
     act = as_numpy_policy(policy)
     reset = getattr(policy, "reset", None)  # a stateful policy (a scripted controller) restarts per grasp
@@ -121,7 +121,9 @@ def evaluate(
                 successes += bool(info["success"])
                 lifts += bool(info["lifted"])
                 damages += bool(info["damaged"])
-                slips += bool(info["steps_to_grasp"] > 0 and (info["dropped"] or info["slip"] > max_slip))
+                if info["steps_to_grasp"] > 0:
+                    grasped += 1
+                    slips += bool(info["dropped"] or info["slip"] > max_slip)
                 peak += float(info["peak_force"])
             sums.append(total)
             for key in groups:
@@ -138,7 +140,7 @@ def evaluate(
         design_cost=float(np.mean(parts["design"])),
         action_cost=float(np.mean(parts["action"])),
         damage_rate=damages / n,
-        slip_rate=slips / n,
+        slip_rate=slips / max(1, grasped),
         peak_force=peak / n,
         episode_rewards=sums,
         wall_time=time.perf_counter() - start,

@@ -20,7 +20,7 @@ The env is composed the panda-gym way: the robot (:func:`kgad.sim.bullet.make_ro
 gripper on the KUKA or floating), the task (:class:`kgad.envs.task.GraspTask`: scene, episode
 state, events, success, damage) and the reward (:mod:`kgad.envs.reward`).
 
-Control at 20 Hz: one ``step`` = one robot command (one IK solve for the KUKA) + 12 physics
+Control at 20 Hz: one ``step`` = one robot command (one differential-IK step for the KUKA) + 12 physics
 steps of 1/240 s, the command interpolated linearly over the 12 substeps.
 
 Action, ``Box(-1, 1, (5,), float32)``:
@@ -120,7 +120,8 @@ class GraspEnv(gym.Env):
         object_spec: the object.
         facts: the gripper's hardware facts (compliance, closing speed, deflection tolerance).
         cost_ranges: the reference range of each design parameter that the design cost
-            normalises by (:func:`kgad.envs.reward.design_cost`); empty: no design cost.
+            normalises by (:func:`kgad.envs.reward.design_cost`); a parameter without one is not
+            charged (the tip-deflection term always is).
         reward: the reward's weights.
         thresholds: the task's event thresholds and design-check facts.
         success: the clean-handling criteria.
@@ -205,10 +206,10 @@ class GraspEnv(gym.Env):
 
         # -- the design-only reward terms, paid on the first step of each episode -------------
         cfg, th = self.reward_config, self.thresholds
-        self.feasible, self.required_stroke, self.required_length = geometric_feasibility(design, object_spec, th)
+        self.feasible = geometric_feasibility(design, object_spec, th)[0]
         self.episode_terms = (
             feasibility_term(self.feasible, cfg),
-            design_cost(design, facts, self.cost_ranges, cfg) if self.cost_ranges else 0.0,
+            design_cost(design, facts, self.cost_ranges, cfg),
             constraint_penalty(design, object_spec, th, cfg),
         )
         self._target = self.pregrasp.copy()

@@ -3,7 +3,7 @@
 The GIF is meant to be read by a person judging a grasp: frames are 480x360 by default, the
 camera follows the scene (its target is the midpoint of the object and the gripper's TCP, see
 :func:`follow_view`), and every frame carries an overlay (:func:`annotate`) in its top-left corner
-with the step number, the episode phase (:func:`phase_of`) and the clamping force.
+with the step number, the episode phase (``info["phase"]`` of the env) and the clamping force.
 """
 
 from __future__ import annotations
@@ -24,34 +24,9 @@ DEFAULT_VIEW: dict[str, float] = {"distance": 0.36, "yaw": 40.0, "pitch": -20.0}
 FONT_SIZE = 16
 """Overlay text size in pixels (where Pillow's default font is scalable)."""
 
-# Checked in this order: the first true flag names the phase.
-_PHASE_FLAGS: tuple[tuple[str, str], ...] = (
-    ("damaged", "damaged"),
-    ("placed", "placed"),
-    ("moved", "carried"),
-    ("lifted", "lifted"),
-    ("grasped", "grasped"),
-)
-
-
-def phase_of(info: Mapping[str, Any]) -> str:
-    """The episode phase of a step's ``info``.
-
-    ``info["phase"]`` if present, else derived from the event flags, first true wins: "damaged",
-    "placed", "carried" (``moved``), "lifted", "grasped"; "approach" when none is set.
-    """
-    phase = info.get("phase")
-    if phase is not None:
-        return str(phase)
-    for key, name in _PHASE_FLAGS:
-        if info.get(key):
-            return name
-    return "approach"
-
-
 def overlay_text(step: int, info: Mapping[str, Any]) -> str:
     """The overlay's lines: step and phase, then the clamping force (and its peak, if known)."""
-    lines = [f"step {int(step)}  {phase_of(info)}"]
+    lines = [f"step {int(step)}  {info.get('phase', '-')}"]
     force = info.get("grip_force")
     grip = f"grip {float(force):.1f} N" if force is not None else "grip - N"
     peak = info.get("peak_force")

@@ -90,8 +90,8 @@ class RewardConfig:
             feasible for the object (:func:`geometric_feasibility`).
         infeasibility_penalty: paid once per episode (as ``-infeasibility_penalty``) when not.
         approach_weight: approach shaping, ``-approach_weight * d`` per step while the object is
-            not (yet) grasped and not lifted [1/m], with ``d`` the TCP's distance to the task's
-            grasp region (:meth:`kgad.envs.task.GraspTask.approach_distance`) plus
+            not (yet) grasped and not lifted [1/m], with ``d`` the fingertips' distance to the
+            task's grasp region (:meth:`kgad.envs.task.GraspTask.approach_distance`) plus
             ``approach_yaw_weight * |jaw yaw error|``.
         approach_yaw_weight: metres of approach distance per radian of jaw yaw error [m/rad]
             (0.02: the arc of a 2 cm radius, the gear's size).

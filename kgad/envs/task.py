@@ -3,13 +3,13 @@
 :class:`GraspTask` owns the table and the object, places the object at a random seeded pose on
 reset, and turns each control step's observation and contact forces into :class:`Events`
 (aligned, grasped, lifted, moved, placed, damaged, dropped), tracking the handling quality (slip,
-rotation, impact, tilt) and the success criteria in one :class:`EpisodeState`. It knows nothing of
-the reward's weights or of any learner; :class:`kgad.envs.grasp.GraspEnv` composes it with the
-robot and the reward.
+rotation, impact, tilt) and the success criteria in one :class:`EpisodeState`. Of the reward it
+knows only how to measure the approach distance; :class:`kgad.envs.grasp.GraspEnv` composes it
+with the robot and the reward.
 
 Where the TCP goes is the policy's choice: the task states only the region a grasp must reach
-(:meth:`GraspTask.approach_distance`: over the object, the fingertips down to the depth that the
-geometric-feasibility check asks for), the same for every design. A finger too short for the
+(:meth:`GraspTask.approach_distance`: over the object, the fingertips down to ``grasp_depth`` of
+its height), the same for every design. A finger too short for the
 object meets the physics instead: the palm lands on the object's top before the pads are deep
 enough.
 """
@@ -51,6 +51,8 @@ class TaskThresholds:
         rest_tolerance: the object rests on the table when its centre is within this of its
             resting height [m].
         place_speed: the object is at rest below this linear speed [m/s].
+        grasp_depth: fraction of the object's height, from its top, down to which the approach
+            shaping leads the fingertips (0.5: the equator of round objects); lower is not charged.
 
     Design-check facts (used only by the design-only reward terms: geometric feasibility and the
     friction constraint; :data:`DESIGN_CHECKS`):
@@ -62,8 +64,7 @@ class TaskThresholds:
         safety_distance: distance to keep between the palm and the object's top [m], in the
             geometric-feasibility check of the finger length (5 mm; the graph states 10 mm).
         grasp_fraction: fraction of the object's height, from its top, that the pads must cover;
-            0.5 reaches the equator of round objects (egg, gear rim). Also the depth of the grasp
-            region of :meth:`GraspTask.approach_distance`.
+            0.5 reaches the equator of round objects (egg, gear rim).
         accel: the design vertical acceleration a of the load [m/s^2].
         safety: the safety factor s (> 1) of the grip-force constraint.
     """
@@ -75,6 +76,7 @@ class TaskThresholds:
     place_tolerance: float = 0.025
     rest_tolerance: float = 0.01
     place_speed: float = 0.05
+    grasp_depth: float = 0.5
     clearance: float = 0.005
     safety_distance: float = 0.005
     grasp_fraction: float = 0.5
@@ -95,8 +97,9 @@ class TaskThresholds:
         for name in ("clearance", "safety_distance", "accel"):
             if getattr(self, name) < 0:
                 raise ValueError(f"task.thresholds.{name}={getattr(self, name)!r} must be >= 0")
-        if not 0.0 < self.grasp_fraction <= 1.0:
-            raise ValueError(f"task.thresholds.grasp_fraction={self.grasp_fraction!r} must be in (0, 1]")
+        for name in ("grasp_fraction", "grasp_depth"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(f"task.thresholds.{name}={getattr(self, name)!r} must be in (0, 1]")
 
 
 #: The :class:`TaskThresholds` fields that only the design-only reward terms read; a graph's
@@ -214,8 +217,8 @@ class GraspTask:
         self.top = TABLE_TOP + spec.height
         #: the place target: ``move_distance`` in front (+x) of the area centre, on the table
         self.place_target = np.array([self.centre[0] + self.move_distance, self.centre[1], self.object.rest_z])
-        #: the deepest fingertip height the task asks a grasp to reach: grasp_fraction of the height below the top
-        self.grasp_tip_z = self.top - thresholds.grasp_fraction * spec.height
+        #: the fingertip height the approach shaping leads down to: grasp_depth of the height below the top
+        self.grasp_tip_z = self.top - thresholds.grasp_depth * spec.height
         self.state = EpisodeState()
 
     def reset(self, rng: np.random.Generator) -> None:

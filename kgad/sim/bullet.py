@@ -11,8 +11,8 @@ y, and the wrist yaw turns the jaw axis about world z.
 Robots (:func:`make_robot`), one interface:
 
 * ``"kuka"`` (:class:`KukaArm`): the pybullet_data KUKA LBR iiwa with the gripper fixed at its
-  flange, as one multibody; each control step is one IK solve, the joint targets interpolated
-  over the substeps.
+  flange, as one multibody; each control step is one differential-IK step, the joint targets
+  interpolated over the substeps.
 * ``"floating"`` (:class:`FloatingGripper`): the gripper URDF alone with a free base, driven by a
   fixed constraint to the world whose pivot (at the TCP) and orientation move every substep.
   Same gripper, same contacts, no arm dynamics: for fast sweeps.
@@ -51,6 +51,7 @@ from string import Template
 
 import numpy as np
 
+from kgad import mechanics
 from kgad.design import Design, GripperFacts, ObjectSpec
 from kgad.mechanics import G, cantilever_stiffness, finger_stiffness
 from kgad.sim import frames
@@ -108,8 +109,6 @@ TCP_ABOVE_TIP = 0.01
 PAD_TIP_GAP = 0.002
 #: Density of the elastomer pads [kg/m^3] (rubbers and polyurethanes are 0.9-1.3 t/m^3).
 PAD_DENSITY = 1100.0
-#: Link-7 orientation with the gripper pointing down and the jaws closing along world y.
-DOWN = (0.0, 1.0, 0.0, 0.0)
 #: A rest pose of the arm with the elbow up, used as the IK seed and the null-space rest pose.
 ARM_REST = (0.0, 0.55, 0.0, -1.45, 0.0, 1.15, 0.0)
 #: The robot kinds :func:`make_robot` builds.
@@ -162,7 +161,7 @@ def gripper_geometry(design: Design, pad_thickness: float) -> dict[str, float]:
     h, x_w, length, stroke = design.finger_thickness, design.finger_width, design.length, design.stroke
     palm_x = max(x_w, 0.04)
     palm_y = stroke + 2.0 * (h + pad_thickness) + 0.01
-    finger_mass = max(design.finger_density * length * x_w * h, MIN_FINGER_MASS)
+    finger_mass = max(mechanics.finger_mass(design.finger_density, length, x_w, h), MIN_FINGER_MASS)
     tcp_above_tip = min(TCP_ABOVE_TIP, 0.5 * length)
     pad_length = max(length - PAD_TIP_GAP, 0.5 * length)
     return {
@@ -448,6 +447,8 @@ class _Robot:
             c.resetJointState(self.uid, j, v, 0.0)
         self._closing = None
         self._holding = False
+        for i in range(2):
+            self._spread_stiffness(i, 1)
 
     def grip(self, close: bool) -> None:
         """Close (toward the centre, force/2 per finger) or open (outward); only re-issued on change."""
@@ -523,7 +524,7 @@ class _Robot:
                 self._spread_stiffness(i, pad_points[i])
         self.compression = (depths[0], depths[1])
         self.palm_force = palm
-        holding = bool(self._closing and touching[0] and touching[1])
+        holding = bool(self._closing and pad_points[0] and pad_points[1])
         if holding is not self._holding:
             self._holding = holding
             self._drive()
@@ -773,11 +774,10 @@ class FloatingGripper(_Robot):
     def substep(self, f: float) -> None:
         """Constraint target at fraction ``f`` in (0, 1] of this control step."""
         p0, dp = self._p0, self._dp
-        h = 0.5 * (self._yaw0 + self._dyaw * f)
         self._change(
             self.constraint,
             (p0[0] + dp[0] * f, p0[1] + dp[1] * f, p0[2] + dp[2] * f),
-            jointChildFrameOrientation=(-math.sin(h), math.cos(h), 0.0, 0.0),
+            jointChildFrameOrientation=frames.down(self._yaw0 + self._dyaw * f),
             maxForce=FLOATING_MAX_FORCE,
         )
 
