@@ -67,16 +67,14 @@ def test_the_egg_breaks_by_the_clamping_force_alone():
     assert intact["success"] and not intact["damaged"] and intact["peak_force"] < limits["damage_force"]
 
 
-def test_a_finger_too_short_for_the_egg_holds_it_too_high_on_its_curve_and_loses_it():
-    """With the palm on the egg's top, the pads touch the shell where its slope is steep; above
-    the friction cone (contact angle with tan > mu, about 10 mm below the top for mu = 0.65) the
-    squeeze pops the egg out. The sim fails there and holds the egg from about 2.2 cm of finger
-    on, below the graph's FingerReach bound (palm 10 mm + half the egg's height = 3.1 cm)."""
-    egg, mu = SPECS["egg"], RECOMMENDED["egg"].friction
-    r = 0.5 * egg.height
-    cone_depth = r * (1.0 - math.sin(math.atan(mu)))  # below the top, where the slope is mu
-    assert 0.008 < cone_depth < 0.011
-    assert all(not x["success"] for x in grasp("egg", "design.length=0.012"))  # pads end ~5 mm down
+def test_a_finger_too_short_to_reach_the_eggs_equator_loses_it():
+    """The pads must reach the egg's equator. With the palm 5 mm above the egg and the pad ending
+    2 mm above the fingertip, a shorter finger presses the pad's lower edge on the upper shell,
+    where the contact normal points down and out, and the squeeze pushes the egg out of the grasp.
+    The probe sweep puts the least length at 2.7-2.9 cm (pads reaching 2.0-2.2 cm down, the
+    equator at 2.1 cm); the graph's FingerReach bound adds its 10 mm palm distance: 3.1 cm."""
+    r = 0.5 * SPECS["egg"].height
+    assert all(not x["success"] for x in grasp("egg", "design.length=0.015"))
     assert all(x["success"] for x in grasp("egg", "design.length=0.035"))
     reach = kg.feasible_bounds(GRAPH, "egg", "length", RECOMMENDED["egg"].as_dict()).lower
     assert reach == pytest.approx(0.01 + r)
