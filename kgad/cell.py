@@ -121,12 +121,12 @@ def graph_reward(
 
 def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int) -> Path:
     """One evaluation grasp of the trained policy, rendered to a GIF."""
-    from kgad.algos.evaluate import EVAL_SEED_OFFSET, as_numpy_policy
+    from kgad.algos.evaluate import EVAL_SEED_OFFSET, numpy_policy
     from kgad.envs.media import record_gif
 
     env = make_env()
     try:
-        record_gif(env, as_numpy_policy(actor), path, seed=seed + EVAL_SEED_OFFSET)
+        record_gif(env, numpy_policy(actor), path, seed=seed + EVAL_SEED_OFFSET)
     finally:
         env.close()
     return path
@@ -213,7 +213,12 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
         run.log_series((name, value, step) for name, pts in trained.curves.items() for step, value in pts)
 
         result = evaluate(
-            make_eval_env, trained.actor, episodes=cfg.budget.eval_episodes, grasps=cfg.budget.eval_grasps, seed=cfg.seed
+            make_eval_env,
+            trained.actor,
+            episodes=cfg.budget.eval_episodes,
+            grasps=cfg.budget.eval_grasps,
+            seed=cfg.seed,
+            workers=cfg.budget.eval_workers,
         )
         wall = time.perf_counter() - start
         run.log_metrics(
@@ -255,18 +260,17 @@ def print_summary(cfg: DictConfig, out: CellOutcome) -> None:
             f" {mark} {name:<9}{value:10.4g}  {res.sources[name]:<9} [{b.lower:.4g}, {b.upper:.4g}]  "
             f"lower: {b.lower_constraint}; upper: {b.upper_constraint}"
         )
-    physics = tr.physics_time + ev.physics_time
-    learning = tr.learn_time
-    other = max(0.0, out.wall_time - physics - learning - out.logging_time)
+    other = max(0.0, tr.wall_time - tr.physics_time - tr.learn_time)
     lines += [
         f"evaluation: avg reward {ev.avg_reward:.3f} (std {ev.std_reward:.3f}) over {cfg.budget.eval_episodes} "
         f"episodes x {cfg.budget.eval_grasps} grasps (the config's reward, generic design-cost ranges) = "
         f"task {ev.task_reward:.3f} + design {ev.design_cost:.3f} + action {ev.action_cost:.3f}; "
         f"success rate {ev.success_rate:.2%}; lift rate {ev.lift_rate:.2%}; damage rate {ev.damage_rate:.2%}; "
         f"slip rate {ev.slip_rate:.2%}; mean peak force {ev.peak_force:.1f} N",
-        f"wall time {out.wall_time:.1f} s = simulation {physics:.1f} s + learning {learning:.1f} s + "
-        f"logging {out.logging_time:.1f} s + env/policy/TorchRL overhead {other:.1f} s "
-        f"({tr.frames} training frames)",
+        f"wall time {out.wall_time:.1f} s: training {tr.wall_time:.1f} s ({tr.frames} frames = simulation "
+        f"{tr.physics_time:.1f} s + learning {tr.learn_time:.1f} s + env/policy/TorchRL overhead {other:.1f} s), "
+        f"evaluation {ev.wall_time:.1f} s ({ev.steps} steps on {ev.workers} process(es), simulation "
+        f"{ev.physics_time:.1f} s summed over them), logging {out.logging_time:.1f} s",
         f"MLflow run {out.run_id} in {cfg.tracking.uri} (experiment '{cfg.tracking.experiment}'); "
         f"open the UI with: make ui   (or: mlflow ui --backend-store-uri {cfg.tracking.uri})",
     ]

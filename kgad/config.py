@@ -112,6 +112,9 @@ class BudgetConfig:
     eval_episodes: int = MISSING  #: evaluation episodes (the paper's 10).
     eval_grasps: int = MISSING  #: grasps per evaluation episode, summed into its reward (the paper's 200).
     max_episode_steps: int = 100  #: control steps (20 Hz) before a grasp attempt is truncated.
+    #: processes that run the evaluation's grasp attempts (each attempt has its own seed, so the
+    #: result does not depend on it); used only with >= 100 attempts per worker, else 1.
+    eval_workers: int = 2
 
 
 class Arm(enum.Enum):
