@@ -26,6 +26,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import TanhNormal
 
+from kgad.algos.runtime import torch_threads
 from kgad.envs.reward import DESIGN_TERMS, EFFORT_TERMS, TASK_TERMS
 
 
@@ -149,8 +150,8 @@ def run_attempts(
     make_env: Callable[[], gym.Env], act: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
     reset: Callable[[], None] | None = None,
 ) -> tuple[list[Attempt], float]:
-    """One grasp attempt per seed, in order: (their outcomes, seconds in the physics engine)."""
-    torch.set_num_threads(1)  # one small MLP call per step: more threads only add overhead
+    """One grasp attempt per seed, in order: (their outcomes, seconds in the physics engine).
+    Run with one torch thread (:func:`kgad.algos.runtime.torch_threads`): one small MLP call per step."""
     env = make_env()
     physics0 = physics_time(env)
     max_slip = float(env.unwrapped.task.success.max_slip)  # type: ignore[attr-defined]
@@ -190,6 +191,13 @@ def run_attempts(
     return out, physics
 
 
+def _run_attempts_one_thread(
+    make_env: Callable[[], gym.Env], act: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int]
+) -> tuple[list[Attempt], float]:
+    with torch_threads(1):
+        return run_attempts(make_env, act, seeds)
+
+
 def evaluate(
     make_env: Callable[[], gym.Env],
     policy: Callable[[TensorDict], TensorDict],
@@ -219,14 +227,12 @@ def evaluate(
         blocks = [list(b) for b in np.array_split(seeds, workers)]
         context = multiprocessing.get_context("spawn")  # no forked pybullet or torch state
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            results = list(pool.map(run_attempts, [make_env] * workers, [act] * workers, blocks))
+            results = list(pool.map(_run_attempts_one_thread, [make_env] * workers, [act] * workers, blocks))
         attempts = [a for part, _ in results for a in part]
         physics = sum(p for _, p in results)
     else:
-        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            threads = torch.get_num_threads()
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), torch_threads(1):
             attempts, physics = run_attempts(make_env, act, seeds, reset if callable(reset) else None)
-            torch.set_num_threads(threads)
     return summarise(attempts, episodes, grasps, wall_time=time.perf_counter() - start, physics_time=physics,
                      workers=workers if parallel else 1)
 
