@@ -17,8 +17,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from kgad import figures, kg, tracking
-from kgad.algos import EvalResult, TrainResult, evaluate, train_ppo
-from kgad.config import PPOConfig
+from kgad.algos import EvalResult, TrainResult, evaluate, train
 from kgad.design import Bound
 from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.success import SuccessConfig
@@ -201,10 +200,9 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
         run.log_json(eval_setup.as_dict(), "eval_reward.json")
         make_env = make_env_factory(cfg, res, TRAIN)
         make_eval_env = make_env_factory(cfg, res, EVAL)
-        algo_cfg = PPOConfig(**OmegaConf.to_container(cfg.algo, resolve=True))  # type: ignore[arg-type]
-        trained = train_ppo(
+        trained = train(
             make_env,
-            algo_cfg,
+            OmegaConf.to_container(cfg.algo, resolve=True),  # type: ignore[arg-type]
             total_frames=cfg.budget.total_frames,
             frames_per_batch=cfg.budget.frames_per_batch,
             seed=cfg.seed,
@@ -227,6 +225,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
                 "time/train_s": trained.wall_time,
                 "time/physics_train_s": trained.physics_time,
                 "time/learn_s": trained.learn_time,
+                "train/gradient_steps": trained.gradient_steps,
                 "time/collect_s": trained.collect_time,
                 "time/eval_s": result.wall_time,
                 "time/cell_s": wall,

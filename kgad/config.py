@@ -58,6 +58,32 @@ class PPOConfig:
 
 
 @dataclass
+class OffPolicyConfig:
+    """SAC, TD3 and DDPG (TorchRL SACLoss, TD3Loss, DDPGLoss; kgad.algos.offpolicy). The paper gives
+    PPO's hyperparameters only (its section 3.5.1: learning rate 0.5%, batch 256); these defaults
+    are ours, from the algorithms' original papers, and are documented per option in conf/algo/."""
+
+    name: str = MISSING  #: sac, td3 or ddpg (tag `algo`).
+    lr_actor: float = 3.0e-4  #: Adam learning rate of the actor.
+    lr_critic: float = 3.0e-4  #: Adam learning rate of the critic(s).
+    lr_alpha: float = 3.0e-4  #: Adam learning rate of SAC's temperature (SAC only).
+    alpha_init: float = 1.0  #: SAC's initial temperature (target entropy: -act_dim).
+    gamma: float = 0.99  #: discount factor.
+    tau: float = 0.005  #: Polyak factor of the target networks (per gradient step).
+    batch_size: int = 256  #: transitions per gradient step (the paper's 256).
+    buffer_size: int = 100_000  #: replay capacity (uniform sampling; no prioritized replay on torch 2.13.0).
+    init_random_frames: int = 1000  #: frames of uniform random actions before learning starts.
+    utd_ratio: float = 1.0  #: gradient steps per collected frame (update-to-data ratio).
+    exploration_sigma: float = 0.1  #: std of the additive Gaussian exploration noise (TD3, DDPG).
+    policy_noise: float = 0.2  #: TD3's target-policy smoothing noise std.
+    noise_clip: float = 0.5  #: TD3's clip of that noise.
+    policy_delay: int = 2  #: TD3's critic steps per actor step.
+    #: MLP widths of actor and critics (PPO's, so the learners compare on one network size).
+    hidden_sizes: list[int] = field(default_factory=lambda: [64, 64])
+    torch_threads: int = 1  #: intra-op torch threads while training (kgad.algos.runtime.torch_threads).
+
+
+@dataclass
 class ParameterConfig:
     """Which design parameter this cell varies, and where in its range."""
 
@@ -148,7 +174,7 @@ class Config:
     """The root config of one cell."""
 
     task: TaskConfig = field(default_factory=TaskConfig)
-    algo: PPOConfig = field(default_factory=PPOConfig)
+    algo: Any = MISSING  #: the learner (schemas: PPOConfig, OffPolicyConfig; options in conf/algo/).
     parameter: ParameterConfig = field(default_factory=ParameterConfig)
     design: DesignConfig = field(default_factory=DesignConfig)
     generic: GenericConfig = field(default_factory=GenericConfig)
@@ -168,6 +194,7 @@ def register_configs() -> None:
     cs.store(name="config_schema", node=Config)
     cs.store(group="schema", name="task", node=TaskConfig)
     cs.store(group="schema", name="ppo", node=PPOConfig)
+    cs.store(group="schema", name="offpolicy", node=OffPolicyConfig)
     cs.store(group="schema", name="parameter", node=ParameterConfig)
     cs.store(group="schema", name="design", node=DesignConfig)
     cs.store(group="schema", name="kg_prior", node=KGPriorConfig)

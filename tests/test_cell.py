@@ -105,3 +105,13 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path):
     assert design["sources"]["force"].startswith("graph experience kgad:Experience_Gear_force_")
     assert last.data.tags["graph_hash"] != sweep[0].data.tags["graph_hash"]  # the graph has learnt
     assert design["design"]["force"] == pytest.approx(added["optimal_value"])
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3", "ddpg"])
+def test_a_smoke_cell_of_each_off_policy_learner_finishes(tmp_path, algo):
+    proc = run_cli(tmp_path, "task=gear", f"algo={algo}", "algo.init_random_frames=128", "sim.arm=floating",
+                   "sim.gif=false")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (run,) = runs(tmp_path)
+    assert run.info.status == "FINISHED" and run.data.tags["algo"] == algo
+    assert "eval/success_rate" in run.data.metrics and "train/loss_critic" in run.data.metrics

@@ -31,6 +31,7 @@ class TrainResult:
     actor: ProbabilisticActor
     curves: dict[str, list[tuple[int, float]]] = field(default_factory=dict)  #: name -> [(frames, value)].
     frames: int = 0  #: environment steps collected.
+    gradient_steps: int = 0  #: optimiser steps taken.
     wall_time: float = 0.0  #: seconds, the whole training.
     collect_time: float = 0.0  #: seconds spent collecting (env + policy inference + TorchRL glue).
     learn_time: float = 0.0  #: seconds spent in advantage estimation and gradient steps.
@@ -128,6 +129,7 @@ def _train_ppo(
                 loss.backward()
                 nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
                 optim.step()
+                result.gradient_steps += 1
                 for key in ("loss_objective", "loss_critic", "loss_entropy"):
                     if key in losses.keys():
                         stats[key] = losses[key].item()

@@ -1,0 +1,188 @@
+"""SAC, TD3 and DDPG on TorchRL's own losses, one update loop for the three.
+
+The loop, top to bottom: a ``Collector`` steps the environment with the exploration policy
+(uniform random actions for the first ``init_random_frames``), every batch goes into a uniform
+replay buffer (TorchRL's C++ extension does not load against torch 2.13.0, so there is no
+prioritized replay), and ``utd_ratio`` gradient steps per collected frame follow: the critic on
+its loss, the actor on its own (TD3: every ``policy_delay`` critic steps), SAC's temperature on
+its loss, then the target networks by Polyak averaging (``SoftUpdate``, tau).
+
+The policy interface is the one PPO has: an actor that maps ``"observation"`` to ``"action"`` in
+[-1, 1]^act_dim. SAC's actor is the tanh-Gaussian of :func:`kgad.algos.ppo.build_actor` (its
+deterministic action is the tanh of its mean); TD3's and DDPG's is a deterministic MLP with a
+tanh output, explored with additive Gaussian noise.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, RandomSampler, ReplayBuffer
+from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
+from torchrl.modules import MLP, AdditiveGaussianModule, ValueOperator
+from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
+
+from kgad.algos.evaluate import physics_time
+from kgad.algos.ppo import TrainResult, build_actor
+from kgad.algos.runtime import torch_threads
+from kgad.config import OffPolicyConfig
+
+#: The off-policy algorithms this module trains.
+ALGORITHMS: tuple[str, ...] = ("sac", "td3", "ddpg")
+
+
+def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int]) -> TensorDictModule:
+    """``observation -> action`` in [-1, 1]: an MLP with a tanh output (TD3, DDPG)."""
+    net = nn.Sequential(
+        MLP(in_features=obs_dim, out_features=act_dim, num_cells=list(hidden), activation_class=nn.ReLU), nn.Tanh()
+    )
+    return TensorDictModule(net, in_keys=["observation"], out_keys=["action"])
+
+
+def q_network(obs_dim: int, act_dim: int, hidden: list[int]) -> ValueOperator:
+    """``(observation, action) -> state_action_value``."""
+    net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(hidden), activation_class=nn.ReLU)
+    return ValueOperator(net, in_keys=["observation", "action"])
+
+
+def train_offpolicy(
+    make_env: Callable[[], gym.Env],
+    cfg: OffPolicyConfig,
+    *,
+    total_frames: int,
+    frames_per_batch: int,
+    seed: int,
+    progress: bool = True,
+) -> TrainResult:
+    """Train ``cfg.name`` (sac, td3 or ddpg) on ``make_env()`` for ``total_frames`` steps."""
+    if cfg.name not in ALGORITHMS:
+        raise ValueError(f"algo.name={cfg.name!r} is not an off-policy algorithm; allowed: {', '.join(ALGORITHMS)}")
+    with torch_threads(cfg.torch_threads):
+        return _train(make_env, cfg, total_frames=total_frames, frames_per_batch=frames_per_batch, seed=seed,
+                      progress=progress)
+
+
+def _train(
+    make_env: Callable[[], gym.Env],
+    cfg: OffPolicyConfig,
+    *,
+    total_frames: int,
+    frames_per_batch: int,
+    seed: int,
+    progress: bool,
+) -> TrainResult:
+    torch.manual_seed(seed)
+    base = make_env()
+    env = TransformedEnv(GymWrapper(base, device="cpu"), RewardSum())
+    env.set_seed(seed)
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    act_dim = env.action_spec.shape[-1]
+    hidden = list(cfg.hidden_sizes)
+    qvalue = q_network(obs_dim, act_dim, hidden)
+
+    # -- the actor, the exploration policy and the loss of each algorithm ----------------------
+    explore: Callable | None = None
+    loss: SACLoss | TD3Loss | DDPGLoss
+    if cfg.name == "sac":
+        actor = build_actor(obs_dim, act_dim, hidden, env.action_spec)
+        policy = actor  # it explores by sampling
+        loss = SACLoss(actor, qvalue, num_qvalue_nets=2, action_spec=env.action_spec, alpha_init=cfg.alpha_init,
+                       loss_function="l2", delay_qvalue=True)
+    else:
+        actor = deterministic_actor(obs_dim, act_dim, hidden)
+        noise = AdditiveGaussianModule(spec=env.action_spec, sigma_init=cfg.exploration_sigma,
+                                       sigma_end=cfg.exploration_sigma, annealing_num_steps=1)
+        policy = TensorDictSequential(actor, noise)
+        explore = noise.step
+        if cfg.name == "td3":
+            loss = TD3Loss(actor, qvalue, action_spec=env.action_spec, num_qvalue_nets=2,
+                           policy_noise=cfg.policy_noise, noise_clip=cfg.noise_clip, loss_function="l2")
+        else:
+            loss = DDPGLoss(actor, qvalue, loss_function="l2", delay_actor=True, delay_value=True)
+    with torch.no_grad():  # initialise lazy shapes
+        loss(env.rollout(3, policy))
+    loss.make_value_estimator(gamma=cfg.gamma)
+    target = SoftUpdate(loss, tau=cfg.tau)
+    critic_key = "loss_value" if cfg.name == "ddpg" else "loss_qvalue"
+    # the losses keep their own (functional, for twin critics stacked) copies of the parameters:
+    # the optimisers must step those, not the modules' originals
+    critic_group = loss.value_network_params if cfg.name == "ddpg" else loss.qvalue_network_params
+    critic_params = list(critic_group.flatten_keys().values())
+    actor_params = list(loss.actor_network_params.flatten_keys().values())
+    actor_optim = torch.optim.Adam(actor_params, lr=cfg.lr_actor)
+    critic_optim = torch.optim.Adam(critic_params, lr=cfg.lr_critic)
+    alpha_optim = torch.optim.Adam([loss.log_alpha], lr=cfg.lr_alpha) if cfg.name == "sac" else None
+
+    buffer = ReplayBuffer(
+        storage=LazyTensorStorage(cfg.buffer_size), sampler=RandomSampler(), batch_size=cfg.batch_size
+    )
+    collector = Collector(
+        env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames,
+        init_random_frames=cfg.init_random_frames,
+    )
+
+    result = TrainResult(actor=actor)  # type: ignore[arg-type]
+    physics0 = physics_time(base)
+    start = tic = time.perf_counter()
+    updates = 0
+    for data in collector:
+        collected = time.perf_counter()
+        result.collect_time += collected - tic
+        result.frames += data.numel()
+        buffer.extend(data.reshape(-1))
+        result.add("train/step_reward", result.frames, data["next", "reward"].mean().item())
+        done = data["next", "done"].squeeze(-1)
+        if done.any():
+            result.add("train/episode_return", result.frames, data["next", "episode_reward"][done].mean().item())
+
+        # --- updates: utd_ratio gradient steps per collected frame, once the buffer can fill a batch
+        stats: dict[str, float] = {}
+        if len(buffer) >= max(cfg.batch_size, cfg.init_random_frames):
+            for _ in range(max(1, round(cfg.utd_ratio * data.numel()))):
+                losses = loss(buffer.sample())
+                # each loss reaches only its own parameters (the actor's sees detached critics, the
+                # critic's target is computed without gradients), so one backward serves all three
+                total = losses[critic_key] + losses["loss_actor"]
+                if alpha_optim is not None:
+                    total = total + losses["loss_alpha"]
+                for optim in (critic_optim, actor_optim, alpha_optim):
+                    if optim is not None:
+                        optim.zero_grad()
+                total.backward()
+                critic_optim.step()
+                updates += 1
+                if cfg.name != "td3" or updates % cfg.policy_delay == 0:  # TD3 delays the actor
+                    actor_optim.step()
+                if alpha_optim is not None:
+                    alpha_optim.step()
+                    stats["alpha"] = float(loss.log_alpha.exp().item())
+                stats["loss_actor"] = losses["loss_actor"].item()
+                stats["loss_critic"] = losses[critic_key].item()
+                target.step()
+        for key, value in stats.items():
+            result.add(f"train/{key}", result.frames, value)
+        if explore is not None:
+            explore(data.numel())
+        collector.update_policy_weights_()
+
+        tic = time.perf_counter()
+        result.learn_time += tic - collected
+        if progress:
+            ret = result.curves.get("train/episode_return", [(0, float("nan"))])[-1][1]
+            print(f"\r[train {cfg.name}] {result.frames:>7d}/{total_frames} frames  episode return {ret:8.2f}  "
+                  f"{tic - start:6.1f} s", end="", file=sys.stderr, flush=True)
+    if progress:
+        print(file=sys.stderr)
+    collector.shutdown()
+    result.wall_time = time.perf_counter() - start
+    result.physics_time = physics_time(base) - physics0
+    result.gradient_steps = updates
+    env.close()
+    return result
