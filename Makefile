@@ -42,8 +42,11 @@ typecheck: $(STAMP)  ## mypy over the package
 ui: $(STAMP)  ## MLflow UI on http://127.0.0.1:5000 over the project's tracking store
 	$(VENV)/bin/mlflow ui --host 127.0.0.1 --port 5000 --backend-store-uri $(TRACKING_URI)
 
-bench: $(STAMP)  ## time a quick cell and raw PyBullet stepping of the same substeps; print the ratio
+bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Stable-Baselines3; each learner's speed
 	$(PY) -m kgad.bench
+	# Stable-Baselines3 only as the benchmark's reference, --no-deps so the torch pin holds
+	$(PIP) install --quiet --no-deps 'stable-baselines3==2.9.2'
+	$(PY) -m kgad.bench_learners
 
 clean:  ## remove run outputs (keeps .venv and mlflow.db)
 	rm -rf outputs multirun .pytest_cache .ruff_cache .mypy_cache
