@@ -16,6 +16,7 @@ from kgad.algos.evaluate import EvalResult, evaluate
 from kgad.algos.offpolicy import ALGORITHMS as OFF_POLICY
 from kgad.algos.offpolicy import train_offpolicy
 from kgad.algos.ppo import TrainResult, train_ppo
+from kgad.algos.runtime import torch_threads
 from kgad.config import OffPolicyConfig, PPOConfig
 
 #: Every learner ``algo=`` names.
@@ -31,14 +32,19 @@ def train(
     seed: int,
     progress: bool = True,
 ) -> TrainResult:
-    """Train the learner ``algo["name"]`` with the hyperparameters ``algo``."""
+    """Train the learner ``algo["name"]`` with the hyperparameters ``algo``, with its
+    ``torch_threads`` intra-op threads (:func:`kgad.algos.runtime.torch_threads`)."""
     name = algo.get("name")
     kwargs = dict(total_frames=total_frames, frames_per_batch=frames_per_batch, seed=seed, progress=progress)
     if name == "ppo":
-        return train_ppo(make_env, PPOConfig(**algo), **kwargs)  # type: ignore[arg-type]
-    if name in OFF_POLICY:
-        return train_offpolicy(make_env, OffPolicyConfig(**algo), **kwargs)  # type: ignore[arg-type]
-    raise ValueError(f"algo.name={name!r} is not a learner; allowed: {', '.join(LEARNERS)}")
+        cfg: PPOConfig | OffPolicyConfig = PPOConfig(**algo)
+        learner: Callable[..., TrainResult] = train_ppo
+    elif name in OFF_POLICY:
+        cfg, learner = OffPolicyConfig(**algo), train_offpolicy
+    else:
+        raise ValueError(f"algo.name={name!r} is not a learner; allowed: {', '.join(LEARNERS)}")
+    with torch_threads(cfg.torch_threads):
+        return learner(make_env, cfg, **kwargs)
 
 
 __all__ = ["LEARNERS", "EvalResult", "TrainResult", "evaluate", "train", "train_offpolicy", "train_ppo"]

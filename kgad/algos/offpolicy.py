@@ -31,7 +31,6 @@ from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
 from kgad.algos.evaluate import physics_time
 from kgad.algos.ppo import TrainResult, build_actor
-from kgad.algos.runtime import torch_threads
 from kgad.config import OffPolicyConfig
 
 #: The off-policy algorithms this module trains.
@@ -61,23 +60,10 @@ def train_offpolicy(
     seed: int,
     progress: bool = True,
 ) -> TrainResult:
-    """Train ``cfg.name`` (sac, td3 or ddpg) on ``make_env()`` for ``total_frames`` steps."""
+    """Train ``cfg.name`` (sac, td3 or ddpg) on ``make_env()`` for ``total_frames`` steps (call it
+    through :func:`kgad.algos.train`, which also sets the torch threads)."""
     if cfg.name not in ALGORITHMS:
         raise ValueError(f"algo.name={cfg.name!r} is not an off-policy algorithm; allowed: {', '.join(ALGORITHMS)}")
-    with torch_threads(cfg.torch_threads):
-        return _train(make_env, cfg, total_frames=total_frames, frames_per_batch=frames_per_batch, seed=seed,
-                      progress=progress)
-
-
-def _train(
-    make_env: Callable[[], gym.Env],
-    cfg: OffPolicyConfig,
-    *,
-    total_frames: int,
-    frames_per_batch: int,
-    seed: int,
-    progress: bool,
-) -> TrainResult:
     torch.manual_seed(seed)
     base = make_env()
     env = TransformedEnv(GymWrapper(base, device="cpu"), RewardSum())

@@ -20,7 +20,6 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from kgad.algos.evaluate import physics_time
-from kgad.algos.runtime import torch_threads
 from kgad.config import PPOConfig
 
 
@@ -58,7 +57,7 @@ def build_actor(obs_dim: int, act_dim: int, hidden: list[int], action_spec: obje
     )
 
 
-def _train_ppo(
+def train_ppo(
     make_env: Callable[[], gym.Env],
     cfg: PPOConfig,
     *,
@@ -67,7 +66,8 @@ def _train_ppo(
     seed: int,
     progress: bool = True,
 ) -> TrainResult:
-    """The PPO loop of :func:`train_ppo`."""
+    """Train a PPO policy on ``make_env()`` for ``total_frames`` environment steps (call it through
+    :func:`kgad.algos.train`, which also sets the torch threads)."""
     torch.manual_seed(seed)
     base = make_env()
     env = TransformedEnv(GymWrapper(base, device="cpu"), RewardSum())
@@ -154,19 +154,3 @@ def _train_ppo(
     env.close()
     return result
 
-
-def train_ppo(
-    make_env: Callable[[], gym.Env],
-    cfg: PPOConfig,
-    *,
-    total_frames: int,
-    frames_per_batch: int,
-    seed: int,
-    progress: bool = True,
-) -> TrainResult:
-    """Train a PPO policy on ``make_env()`` for ``total_frames`` environment steps, with
-    ``cfg.torch_threads`` torch threads."""
-    with torch_threads(cfg.torch_threads):
-        return _train_ppo(
-            make_env, cfg, total_frames=total_frames, frames_per_batch=frames_per_batch, seed=seed, progress=progress
-        )
