@@ -25,12 +25,11 @@ from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, RandomSampler, ReplayBuffer
-from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
 from torchrl.modules import MLP, AdditiveGaussianModule, ValueOperator
 from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
 from kgad.algos.evaluate import physics_time
-from kgad.algos.ppo import TrainResult, build_actor
+from kgad.algos.ppo import TrainResult, build_actor, training_env
 from kgad.config import OffPolicyConfig
 
 #: The off-policy algorithms this module trains.
@@ -64,10 +63,7 @@ def train_offpolicy(
     through :func:`kgad.algos.train`, which also sets the torch threads)."""
     if cfg.name not in ALGORITHMS:
         raise ValueError(f"algo.name={cfg.name!r} is not an off-policy algorithm; allowed: {', '.join(ALGORITHMS)}")
-    torch.manual_seed(seed)
-    base = make_env()
-    env = TransformedEnv(GymWrapper(base, device="cpu"), RewardSum())
-    env.set_seed(seed)
+    base, env = training_env(make_env, seed)
     obs_dim = env.observation_spec["observation"].shape[-1]
     act_dim = env.action_spec.shape[-1]
     hidden = list(cfg.hidden_sizes)
@@ -117,16 +113,11 @@ def train_offpolicy(
     result = TrainResult(actor=actor)  # type: ignore[arg-type]
     physics0 = physics_time(base)
     start = tic = time.perf_counter()
-    updates = 0
     for data in collector:
         collected = time.perf_counter()
         result.collect_time += collected - tic
-        result.frames += data.numel()
+        result.record_batch(data)
         buffer.extend(data.reshape(-1))
-        result.add("train/step_reward", result.frames, data["next", "reward"].mean().item())
-        done = data["next", "done"].squeeze(-1)
-        if done.any():
-            result.add("train/episode_return", result.frames, data["next", "episode_reward"][done].mean().item())
 
         # --- updates: utd_ratio gradient steps per collected frame, once the buffer can fill a batch
         stats: dict[str, float] = {}
@@ -143,8 +134,8 @@ def train_offpolicy(
                         optim.zero_grad()
                 total.backward()
                 critic_optim.step()
-                updates += 1
-                if cfg.name != "td3" or updates % cfg.policy_delay == 0:  # TD3 delays the actor
+                result.gradient_steps += 1
+                if cfg.name != "td3" or result.gradient_steps % cfg.policy_delay == 0:  # TD3 delays the actor
                     actor_optim.step()
                 if alpha_optim is not None:
                     alpha_optim.step()
@@ -152,8 +143,7 @@ def train_offpolicy(
                 stats["loss_actor"] = losses["loss_actor"].item()
                 stats["loss_critic"] = losses[critic_key].item()
                 target.step()
-        for key, value in stats.items():
-            result.add(f"train/{key}", result.frames, value)
+        result.record_stats(stats)
         if explore is not None:
             explore(data.numel())
         collector.update_policy_weights_()
@@ -161,14 +151,11 @@ def train_offpolicy(
         tic = time.perf_counter()
         result.learn_time += tic - collected
         if progress:
-            ret = result.curves.get("train/episode_return", [(0, float("nan"))])[-1][1]
-            print(f"\r[train {cfg.name}] {result.frames:>7d}/{total_frames} frames  episode return {ret:8.2f}  "
-                  f"{tic - start:6.1f} s", end="", file=sys.stderr, flush=True)
+            result.show_progress(cfg.name, total_frames, tic - start)
     if progress:
         print(file=sys.stderr)
     collector.shutdown()
     result.wall_time = time.perf_counter() - start
     result.physics_time = physics_time(base) - physics0
-    result.gradient_steps = updates
     env.close()
     return result

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import gymnasium as gym
 import torch
+from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torchrl.collectors import Collector
@@ -39,6 +40,35 @@ class TrainResult:
     def add(self, name: str, frames: int, value: float) -> None:
         self.curves.setdefault(name, []).append((frames, float(value)))
 
+    def record_batch(self, data: TensorDict) -> None:
+        """Count a collected batch and add its learning curves (mean step reward, and the mean
+        return of the episodes that ended in it)."""
+        self.frames += data.numel()
+        self.add("train/step_reward", self.frames, data["next", "reward"].mean().item())
+        done = data["next", "done"].squeeze(-1)
+        if done.any():
+            self.add("train/episode_return", self.frames, data["next", "episode_reward"][done].mean().item())
+
+    def record_stats(self, stats: dict[str, float]) -> None:
+        """Add a batch's loss statistics as ``train/<name>`` curves."""
+        for key, value in stats.items():
+            self.add(f"train/{key}", self.frames, value)
+
+    def show_progress(self, label: str, total_frames: int, elapsed: float) -> None:
+        """One progress line on stderr, rewritten in place."""
+        ret = self.curves.get("train/episode_return", [(0, float("nan"))])[-1][1]
+        print(f"\r[train {label}] {self.frames:>7d}/{total_frames} frames  episode return {ret:8.2f}  "
+              f"{elapsed:6.1f} s", end="", file=sys.stderr, flush=True)
+
+
+def training_env(make_env: Callable[[], gym.Env], seed: int) -> tuple[gym.Env, TransformedEnv]:
+    """``(the gym env, its seeded TorchRL view with episode returns summed)``; torch seeded too."""
+    torch.manual_seed(seed)
+    base = make_env()
+    env = TransformedEnv(GymWrapper(base, device="cpu"), RewardSum())
+    env.set_seed(seed)
+    return base, env
+
 
 def build_actor(obs_dim: int, act_dim: int, hidden: list[int], action_spec: object) -> ProbabilisticActor:
     """A tanh-squashed Gaussian policy over the bounded actions [-1, 1]."""
@@ -68,10 +98,7 @@ def train_ppo(
 ) -> TrainResult:
     """Train a PPO policy on ``make_env()`` for ``total_frames`` environment steps (call it through
     :func:`kgad.algos.train`, which also sets the torch threads)."""
-    torch.manual_seed(seed)
-    base = make_env()
-    env = TransformedEnv(GymWrapper(base, device="cpu"), RewardSum())
-    env.set_seed(seed)
+    base, env = training_env(make_env, seed)
     obs_dim = env.observation_spec["observation"].shape[-1]
     act_dim = env.action_spec.shape[-1]
 
@@ -107,13 +134,7 @@ def train_ppo(
     for data in collector:
         collected = time.perf_counter()
         result.collect_time += collected - tic
-        result.frames += data.numel()
-
-        # --- learning curves from this batch
-        result.add("train/step_reward", result.frames, data["next", "reward"].mean().item())
-        done = data["next", "done"].squeeze(-1)
-        if done.any():
-            result.add("train/episode_return", result.frames, data["next", "episode_reward"][done].mean().item())
+        result.record_batch(data)
 
         # --- PPO update: recompute advantages each epoch, then minibatches without replacement
         stats: dict[str, float] = {}
@@ -133,19 +154,13 @@ def train_ppo(
                 for key in ("loss_objective", "loss_critic", "loss_entropy"):
                     if key in losses.keys():
                         stats[key] = losses[key].item()
-        for key, value in stats.items():
-            result.add(f"train/{key}", result.frames, value)
+        result.record_stats(stats)
         collector.update_policy_weights_()
 
         tic = time.perf_counter()
         result.learn_time += tic - collected
         if progress:
-            ret = result.curves.get("train/episode_return", [(0, float("nan"))])[-1][1]
-            print(
-                f"\r[train] {result.frames:>7d}/{total_frames} frames  episode return {ret:8.2f}  "
-                f"{tic - start:6.1f} s",
-                end="", file=sys.stderr, flush=True,
-            )
+            result.show_progress("ppo", total_frames, tic - start)
     if progress:
         print(file=sys.stderr)
     collector.shutdown()

@@ -91,7 +91,7 @@ from kgad.envs.reward import (
     zero_terms,
 )
 from kgad.envs.success import SuccessConfig
-from kgad.envs.task import GraspTask, TaskThresholds
+from kgad.envs.task import Events, GraspTask, TaskThresholds
 from kgad.sim import frames
 from kgad.sim.bullet import TABLE_TOP, Sim, make_robot
 from kgad.sim.objects import wrap_angle
@@ -271,7 +271,7 @@ class GraspEnv(gym.Env):
         """The fingertips' centre: straight below the TCP (the gripper points down)."""
         return (float(obs[0]), float(obs[1]), float(obs[2]) - self.tcp_above_tip)
 
-    def _reward(self, events, a: np.ndarray) -> dict[str, float]:
+    def _reward(self, events: Events, a: np.ndarray) -> dict[str, float]:
         cfg = self.reward_config
         potential = shaping_potential(
             cfg,

@@ -147,11 +147,12 @@ class EpisodeState:
     @property
     def phase(self) -> str:
         """The furthest stage the episode has reached."""
-        if self.damaged:
-            return "damaged"
-        for name in ("placed", "moved", "lifted", "stable"):
-            if getattr(self, name):
-                return {"moved": "carried", "stable": "grasped"}.get(name, name)
+        for reached, name in (
+            (self.damaged, "damaged"), (self.placed, "placed"), (self.moved, "carried"),
+            (self.lifted, "lifted"), (self.stable, "grasped"),
+        ):
+            if reached:
+                return name
         return "approach"
 
 
