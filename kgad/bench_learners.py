@@ -47,6 +47,7 @@ def sb3_ppo(make_env, algo: dict[str, Any], frames: int, batch: int, n_envs: int
     from torch import nn
 
     vec_cls = DummyVecEnv if n_envs == 1 else SubprocVecEnv
+    tic = time.perf_counter()  # like ours: building the envs (and their processes) counts
     env = make_vec_env(make_env, n_envs=n_envs, seed=seed, vec_env_cls=vec_cls)
     model = PPO(
         "MlpPolicy", env, n_steps=batch // n_envs, batch_size=algo["minibatch_size"], n_epochs=algo["num_epochs"],
@@ -55,10 +56,9 @@ def sb3_ppo(make_env, algo: dict[str, Any], frames: int, batch: int, n_envs: int
         policy_kwargs={"net_arch": list(algo["hidden_sizes"]), "activation_fn": nn.Tanh}, device="cpu", seed=seed,
         verbose=0,
     )
-    tic = time.perf_counter()
     model.learn(total_timesteps=frames)
     wall = time.perf_counter() - tic
-    physics = float(env.envs[0].unwrapped.physics_time) if n_envs == 1 else None  # type: ignore[attr-defined]
+    physics = float(sum(env.get_attr("physics_time")))
     env.close()
     return {"wall_s": wall, "physics_s": physics}
 
@@ -78,13 +78,19 @@ def main(argv: list[str]) -> dict[str, Any]:
 
         # -- 1. PPO: ours against SB3 ----------------------------------------------------------
         algo: dict[str, Any] = OmegaConf.to_container(cfg.algo, resolve=True)  # type: ignore[assignment]
-        ours = train(make_env, algo, total_frames=args.frames, frames_per_batch=batch, seed=0, progress=False)
-        other = max(0.0, ours.wall_time - ours.physics_time - ours.learn_time)
-        report["ppo_ours"] = {"wall_s": ours.wall_time, "physics_s": ours.physics_time, "learn_s": ours.learn_time,
-                              "overhead_s": other}
+        workers = int(cfg.budget.train_workers)
+        tic = time.perf_counter()
+        ours = train(make_env, algo, total_frames=args.frames, frames_per_batch=batch, seed=0, workers=workers,
+                     progress=False)
+        wall = time.perf_counter() - tic
+        collect = ours.collect_time
+        setup = max(0.0, wall - collect - ours.learn_time)
+        report["ppo_ours"] = {"wall_s": wall, "physics_s": ours.physics_time, "learn_s": ours.learn_time,
+                              "collect_s": collect, "setup_s": setup, "workers": workers}
         print(f"\nPPO, {cfg.task.name}, {args.frames} frames, batch {batch} ({cfg.sim.arm.value} arm):\n"
-              f"  ours        {ours.wall_time:7.1f} s = physics {ours.physics_time:.1f} + learning "
-              f"{ours.learn_time:.1f} + env/TorchRL/policy overhead {other:.1f}", flush=True)
+              f"  ours        {wall:7.1f} s = collection {collect:.1f} ({workers} worker process(es); physics "
+              f"{ours.physics_time:.1f} summed over them) + learning {ours.learn_time:.1f} + envs/workers set-up "
+              f"{setup:.1f}", flush=True)
         try:
             import stable_baselines3  # noqa: F401
         except ImportError:
@@ -95,12 +101,13 @@ def main(argv: list[str]) -> dict[str, Any]:
                 for n_envs in (1, 2):
                     r = sb3_ppo(make_env, algo, args.frames, batch, n_envs, seed=0)
                     report[f"ppo_sb3_{n_envs}env"] = r
-                    print(f"  SB3 {n_envs} env{'s' if n_envs > 1 else ' '}  {r['wall_s']:7.1f} s"
-                          + (f"  (physics {r['physics_s']:.1f})" if n_envs == 1 else "  (SubprocVecEnv)"), flush=True)
+                    kind = "DummyVecEnv" if n_envs == 1 else "SubprocVecEnv"
+                    print(f"  SB3 {n_envs} env{'s' if n_envs > 1 else ' '}  {r['wall_s']:7.1f} s  ({kind}; physics "
+                          f"{r['physics_s']:.1f} summed over the envs)", flush=True)
             best = min(report["ppo_sb3_1env"]["wall_s"], report["ppo_sb3_2env"]["wall_s"])
-            report["ours_over_sb3"] = ours.wall_time / best
+            report["ours_over_sb3"] = wall / best
             print(f"  ratio ours / best SB3     {report['ours_over_sb3']:6.2f}  (goal <= 0.8)", flush=True)
-        report["ours_over_physics"] = ours.wall_time / max(ours.physics_time, 1e-9)
+        report["ours_over_physics"] = wall / max(ours.physics_time, 1e-9)
         print(f"  ratio ours / its physics  {report['ours_over_physics']:6.2f}  (goal <= 1.3)", flush=True)
 
         # -- 2. every learner: collection frames/s, gradient steps/s --------------------------------
@@ -112,7 +119,7 @@ def main(argv: list[str]) -> dict[str, Any]:
             if name != "ppo":
                 spec["init_random_frames"] = min(int(spec["init_random_frames"]), frames // 4)
             trained = train(make_env, spec, total_frames=frames, frames_per_batch=batch if name == "ppo" else 256,
-                      seed=0, progress=False)
+                            seed=0, workers=workers, progress=False)
             row = {"frames_per_s": trained.frames / max(trained.collect_time, 1e-9),
                    "gradient_steps_per_s": trained.gradient_steps / max(trained.learn_time, 1e-9),
                    "gradient_steps": trained.gradient_steps, "frames": trained.frames,

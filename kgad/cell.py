@@ -206,6 +206,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
             total_frames=cfg.budget.total_frames,
             frames_per_batch=cfg.budget.frames_per_batch,
             seed=cfg.seed,
+            workers=cfg.budget.train_workers,
             progress=not cfg.quiet,
         )
         run.log_series((name, value, step) for name, pts in trained.curves.items() for step, value in pts)

@@ -144,6 +144,10 @@ class BudgetConfig:
     #: processes that run the evaluation's grasp attempts (each attempt has its own seed, so the
     #: result does not depend on it); used only with >= 100 attempts per worker, else 1.
     eval_workers: int = 2
+    #: processes that collect training frames, each with its own env and a copy of the policy
+    #: (kgad.algos.collect); frames_per_batch must be a multiple of it. The envs of different
+    #: workers are seeded differently, so the result depends on it (unlike eval_workers).
+    train_workers: int = 2
 
 
 class Arm(enum.Enum):

@@ -3,33 +3,12 @@
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
 from kgad.algos import LEARNERS, train
 from kgad.algos.evaluate import numpy_policy
-
-STEPS = 20
-
-
-class PointMass(gym.Env):
-    """A point on a line, x in [-1, 1], moved by the action: x += 0.1 a, a in [-1, 1]. Reward -|x|
-    per step, 20 steps from x ~ U(-1, 1). The optimum drives x to 0 (within 10 steps from anywhere)
-    and holds it: the final |x| is 0, against ~0.5 for a random policy."""
-
-    observation_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-    action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.x, self.t = float(self.np_random.uniform(-1, 1)), 0
-        return np.array([self.x], dtype=np.float32), {}
-
-    def step(self, action):
-        self.x = float(np.clip(self.x + 0.1 * float(np.clip(action[0], -1, 1)), -1, 1))
-        self.t += 1
-        return np.array([self.x], dtype=np.float32), -abs(self.x), False, self.t >= STEPS, {}
+from kgad.envs.pointmass import STEPS, PointMass
 
 
 def final_distance(actor, episodes: int = 20) -> float:
@@ -40,6 +19,12 @@ def final_distance(actor, episodes: int = 20) -> float:
             obs, *_ = env.step(act(obs))
         out.append(abs(float(obs[0])))
     return float(np.mean(out))
+
+
+def thirds(curve: str, result) -> list[float]:
+    """The mean of a training curve over its first, middle and last third of points."""
+    values = [v for _, v in result.curves[curve]]
+    return [float(np.mean(part)) for part in np.array_split(values, 3)]
 
 
 #: per learner: its algo config overrides for this task, and the frames it gets
@@ -63,6 +48,23 @@ def test_each_learner_drives_the_point_mass_to_its_target(name):
     untrained = train(PointMass, {"name": name, **overrides}, total_frames=batch, frames_per_batch=batch, seed=0,
                       progress=False)
     assert final_distance(result.actor) < 0.1 < final_distance(untrained.actor)
+    assert all(0.0 <= v <= 1.0 for _, v in result.curves["train/success_rate"])
+
+
+@pytest.mark.parametrize("name", ["ppo", "td3"])
+def test_two_collection_workers_learn_with_the_weights_they_are_sent(name):
+    """Frames collected by 2 worker processes: the policy still learns, and the workers act with
+    the learner's new weights (their last batch's episodes end near the target, which a worker
+    that kept the initial weights would not do)."""
+    overrides, frames, batch = SETUPS[name]
+    result = train(PointMass, {"name": name, **overrides}, total_frames=frames, frames_per_batch=batch, seed=0,
+                   workers=2, progress=False)
+    assert result.frames == frames
+    assert final_distance(result.actor) < 0.1
+    # the episodes the workers collect end at the target more often in the last third of training
+    # than in the first: a worker that kept the initial weights would stay at the random rate
+    early, _, late = thirds("train/success_rate", result)
+    assert late >= early + 0.3
 
 
 def test_an_unknown_learner_is_refused_naming_the_allowed():

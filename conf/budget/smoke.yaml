@@ -8,3 +8,4 @@ frames_per_batch: 128
 eval_episodes: 1
 eval_grasps: 2
 max_episode_steps: 40
+train_workers: 1         # starting worker processes would cost more than the 256 frames

@@ -30,12 +30,15 @@ def train(
     total_frames: int,
     frames_per_batch: int,
     seed: int,
+    workers: int = 1,
     progress: bool = True,
 ) -> TrainResult:
     """Train the learner ``algo["name"]`` with the hyperparameters ``algo``, with its
-    ``torch_threads`` intra-op threads (:func:`kgad.algos.runtime.torch_threads`)."""
+    ``torch_threads`` intra-op threads (:func:`kgad.algos.runtime.torch_threads`), its frames
+    collected by ``workers`` processes (:mod:`kgad.algos.collect`)."""
     name = algo.get("name")
-    kwargs = dict(total_frames=total_frames, frames_per_batch=frames_per_batch, seed=seed, progress=progress)
+    kwargs = dict(total_frames=total_frames, frames_per_batch=frames_per_batch, seed=seed, workers=workers,
+                  progress=progress)
     if name == "ppo":
         cfg: PPOConfig | OffPolicyConfig = PPOConfig(**algo)
         learner: Callable[..., TrainResult] = train_ppo

@@ -10,7 +10,8 @@ its loss, then the target networks by Polyak averaging (``SoftUpdate``, tau).
 The policy interface is the one PPO has: an actor that maps ``"observation"`` to ``"action"`` in
 [-1, 1]^act_dim. SAC's actor is the tanh-Gaussian of :func:`kgad.algos.ppo.build_actor` (its
 deterministic action is the tanh of its mean); TD3's and DDPG's is a deterministic MLP with a
-tanh output, explored with additive Gaussian noise.
+tanh output, explored with additive Gaussian noise (:class:`kgad.algos.collect.NoisyAction`).
+Collection, in one or several worker processes, is :mod:`kgad.algos.collect`.
 """
 
 from __future__ import annotations
@@ -21,15 +22,14 @@ from collections.abc import Callable
 
 import gymnasium as gym
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.nn import TensorDictModule
 from torch import nn
-from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, RandomSampler, ReplayBuffer
-from torchrl.modules import MLP, AdditiveGaussianModule, ValueOperator
+from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
-from kgad.algos.evaluate import physics_time
-from kgad.algos.ppo import TrainResult, build_actor, training_env
+from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, make_collector
+from kgad.algos.ppo import TrainResult, build_actor, tanh_sampler, training_env
 from kgad.config import OffPolicyConfig
 
 #: The off-policy algorithms this module trains.
@@ -57,39 +57,38 @@ def train_offpolicy(
     total_frames: int,
     frames_per_batch: int,
     seed: int,
+    workers: int = 1,
     progress: bool = True,
 ) -> TrainResult:
-    """Train ``cfg.name`` (sac, td3 or ddpg) on ``make_env()`` for ``total_frames`` steps (call it
-    through :func:`kgad.algos.train`, which also sets the torch threads)."""
+    """Train ``cfg.name`` (sac, td3 or ddpg) on ``make_env()`` for ``total_frames`` steps collected
+    by ``workers`` processes (call it through :func:`kgad.algos.train`, which also sets the torch
+    threads)."""
     if cfg.name not in ALGORITHMS:
         raise ValueError(f"algo.name={cfg.name!r} is not an off-policy algorithm; allowed: {', '.join(ALGORITHMS)}")
-    base, env = training_env(make_env, seed)
+    start = time.perf_counter()  # the training's wall time includes building envs and workers
+    factory, env = training_env(make_env, seed)
     obs_dim = env.observation_spec["observation"].shape[-1]
     act_dim = env.action_spec.shape[-1]
     hidden = list(cfg.hidden_sizes)
     qvalue = q_network(obs_dim, act_dim, hidden)
 
-    # -- the actor, the exploration policy and the loss of each algorithm ----------------------
-    explore: Callable | None = None
+    # -- the actor, the exploration (collection) policy and the loss of each algorithm ---------
     loss: SACLoss | TD3Loss | DDPGLoss
     if cfg.name == "sac":
         actor = build_actor(obs_dim, act_dim, hidden, env.action_spec)
-        policy = actor  # it explores by sampling
+        sampler: nn.Module = tanh_sampler(actor)  # it explores by sampling
         loss = SACLoss(actor, qvalue, num_qvalue_nets=2, action_spec=env.action_spec, alpha_init=cfg.alpha_init,
                        loss_function="l2", delay_qvalue=True)
     else:
         actor = deterministic_actor(obs_dim, act_dim, hidden)
-        noise = AdditiveGaussianModule(spec=env.action_spec, sigma_init=cfg.exploration_sigma,
-                                       sigma_end=cfg.exploration_sigma, annealing_num_steps=1)
-        policy = TensorDictSequential(actor, noise)
-        explore = noise.step
+        sampler = NoisyAction(actor.module, cfg.exploration_sigma)
         if cfg.name == "td3":
             loss = TD3Loss(actor, qvalue, action_spec=env.action_spec, num_qvalue_nets=2,
                            policy_noise=cfg.policy_noise, noise_clip=cfg.noise_clip, loss_function="l2")
         else:
             loss = DDPGLoss(actor, qvalue, loss_function="l2", delay_actor=True, delay_value=True)
     with torch.no_grad():  # initialise lazy shapes
-        loss(env.rollout(3, policy))
+        loss(env.rollout(3, collection_policy(sampler)))
     loss.make_value_estimator(gamma=cfg.gamma)
     target = SoftUpdate(loss, tau=cfg.tau)
     critic_key = "loss_value" if cfg.name == "ddpg" else "loss_qvalue"
@@ -105,18 +104,15 @@ def train_offpolicy(
     buffer = ReplayBuffer(
         storage=LazyTensorStorage(cfg.buffer_size), sampler=RandomSampler(), batch_size=cfg.batch_size
     )
-    collector = Collector(
-        env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames,
-        init_random_frames=cfg.init_random_frames,
-    )
+    collector = make_collector(factory, collection_policy(sampler), workers=workers, frames_per_batch=frames_per_batch,
+                               total_frames=total_frames, seed=seed, init_random_frames=cfg.init_random_frames, env=env)
 
-    result = TrainResult(actor=actor)  # type: ignore[arg-type]
-    physics0 = physics_time(base)
-    start = tic = time.perf_counter()
+    result, clock = TrainResult(actor=actor), PhysicsClock()  # type: ignore[arg-type]
+    tic = time.perf_counter()
     for data in collector:
         collected = time.perf_counter()
         result.collect_time += collected - tic
-        result.record_batch(data)
+        result.record_batch(data, clock)
         buffer.extend(data.reshape(-1))
 
         # --- updates: utd_ratio gradient steps per collected frame, once the buffer can fill a batch
@@ -144,8 +140,6 @@ def train_offpolicy(
                 stats["loss_critic"] = losses[critic_key].item()
                 target.step()
         result.record_stats(stats)
-        if explore is not None:
-            explore(data.numel())
         collector.update_policy_weights_()
 
         tic = time.perf_counter()
@@ -156,6 +150,4 @@ def train_offpolicy(
         print(file=sys.stderr)
     collector.shutdown()
     result.wall_time = time.perf_counter() - start
-    result.physics_time = physics_time(base) - physics0
-    env.close()
     return result

@@ -12,15 +12,21 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
-from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
-from torchrl.envs import GymWrapper, RewardSum, TransformedEnv
+from torchrl.envs import EnvBase
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from kgad.algos.evaluate import physics_time
+from kgad.algos.collect import (
+    SUCCESS_KEY,
+    PhysicsClock,
+    TanhSample,
+    TorchRLEnv,
+    collection_policy,
+    make_collector,
+)
 from kgad.config import PPOConfig
 
 
@@ -35,19 +41,22 @@ class TrainResult:
     wall_time: float = 0.0  #: seconds, the whole training.
     collect_time: float = 0.0  #: seconds spent collecting (env + policy inference + TorchRL glue).
     learn_time: float = 0.0  #: seconds spent in advantage estimation and gradient steps.
-    physics_time: float = 0.0  #: seconds inside PyBullet's stepSimulation during training.
+    physics_time: float = 0.0  #: seconds inside PyBullet's stepSimulation during training, summed over workers.
 
     def add(self, name: str, frames: int, value: float) -> None:
         self.curves.setdefault(name, []).append((frames, float(value)))
 
-    def record_batch(self, data: TensorDict) -> None:
-        """Count a collected batch and add its learning curves (mean step reward, and the mean
-        return of the episodes that ended in it)."""
+    def record_batch(self, data: TensorDict, clock: PhysicsClock) -> None:
+        """Count a collected batch, its physics time, and add its learning curves (mean step
+        reward; the mean return and the success rate of the episodes that ended in it)."""
         self.frames += data.numel()
+        self.physics_time += clock.batch(data)
         self.add("train/step_reward", self.frames, data["next", "reward"].mean().item())
         done = data["next", "done"].squeeze(-1)
         if done.any():
             self.add("train/episode_return", self.frames, data["next", "episode_reward"][done].mean().item())
+            if SUCCESS_KEY in data["next"].keys():
+                self.add("train/success_rate", self.frames, data["next", SUCCESS_KEY][done].float().mean().item())
 
     def record_stats(self, stats: dict[str, float]) -> None:
         """Add a batch's loss statistics as ``train/<name>`` curves."""
@@ -61,13 +70,20 @@ class TrainResult:
               f"{elapsed:6.1f} s", end="", file=sys.stderr, flush=True)
 
 
-def training_env(make_env: Callable[[], gym.Env], seed: int) -> tuple[gym.Env, TransformedEnv]:
-    """``(the gym env, its seeded TorchRL view with episode returns summed)``; torch seeded too."""
+def training_env(make_env: Callable[[], gym.Env], seed: int) -> tuple[TorchRLEnv, EnvBase]:
+    """``(the picklable factory of the TorchRL env, one such env here for the specs)``; torch
+    seeded."""
     torch.manual_seed(seed)
-    base = make_env()
-    env = TransformedEnv(GymWrapper(base, device="cpu"), RewardSum())
-    env.set_seed(seed)
-    return base, env
+    factory = TorchRLEnv(make_env)
+    return factory, factory()
+
+
+def tanh_sampler(actor: ProbabilisticActor) -> TanhSample:
+    """The collection sampler of a :func:`build_actor` actor: its network, its distribution's
+    transforms."""
+    head = actor.module[1]  # type: ignore[index]
+    probe = head.distribution_class(loc=torch.zeros(1), scale=torch.ones(1), **head.distribution_kwargs)
+    return TanhSample(actor.module[0].module, list(probe.transforms))  # type: ignore[index]
 
 
 def build_actor(obs_dim: int, act_dim: int, hidden: list[int], action_spec: object) -> ProbabilisticActor:
@@ -94,11 +110,14 @@ def train_ppo(
     total_frames: int,
     frames_per_batch: int,
     seed: int,
+    workers: int = 1,
     progress: bool = True,
 ) -> TrainResult:
-    """Train a PPO policy on ``make_env()`` for ``total_frames`` environment steps (call it through
-    :func:`kgad.algos.train`, which also sets the torch threads)."""
-    base, env = training_env(make_env, seed)
+    """Train a PPO policy on ``make_env()`` for ``total_frames`` environment steps, collected by
+    ``workers`` processes (call it through :func:`kgad.algos.train`, which also sets the torch
+    threads)."""
+    start = time.perf_counter()  # the training's wall time includes building envs and workers
+    factory, env = training_env(make_env, seed)
     obs_dim = env.observation_spec["observation"].shape[-1]
     act_dim = env.action_spec.shape[-1]
 
@@ -125,19 +144,23 @@ def train_ppo(
         sampler=SamplerWithoutReplacement(),
         batch_size=cfg.minibatch_size,
     )
-    collector = Collector(env, actor, frames_per_batch=frames_per_batch, total_frames=total_frames)
+    collector = make_collector(factory, collection_policy(tanh_sampler(actor)), workers=workers,
+                               frames_per_batch=frames_per_batch, total_frames=total_frames, seed=seed, env=env)
+    log_prob_key = loss_module.tensor_keys.sample_log_prob
 
-    result = TrainResult(actor=actor)
-    physics0 = physics_time(base)
-    start = tic = time.perf_counter()
+    result, clock = TrainResult(actor=actor), PhysicsClock()
+    tic = time.perf_counter()
     n_minibatches = max(1, frames_per_batch // cfg.minibatch_size)
     for data in collector:
         collected = time.perf_counter()
         result.collect_time += collected - tic
-        result.record_batch(data)
+        result.record_batch(data, clock)
 
-        # --- PPO update: recompute advantages each epoch, then minibatches without replacement
+        # --- PPO update: the behaviour policy's log-probabilities of the collected actions (one
+        # batched call), advantages recomputed each epoch, minibatches without replacement
         stats: dict[str, float] = {}
+        with torch.no_grad():
+            data[log_prob_key] = actor.get_dist(data).log_prob(data["action"])
         for _ in range(cfg.num_epochs):
             with torch.no_grad():
                 advantage(data)
@@ -165,7 +188,5 @@ def train_ppo(
         print(file=sys.stderr)
     collector.shutdown()
     result.wall_time = time.perf_counter() - start
-    result.physics_time = physics_time(base) - physics0
-    env.close()
     return result
 

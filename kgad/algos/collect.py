@@ -1,0 +1,162 @@
+"""How every learner collects experience: a TorchRL collector over one or several worker processes.
+
+With ``workers == 1`` a ``Collector`` steps the environment in this process. With ``workers > 1`` a
+``MultiSyncCollector`` runs that many processes, each with its own environment and its own copy
+of the collection policy, each collecting ``frames_per_batch / workers`` frames of every batch;
+the learner updates between batches, and the new weights reach the workers before the next one
+(``update_policy_weights_``). On a 2-core machine 2 workers collect a batch about 2x faster: the
+per-step cost of the TorchRL glue (GymWrapper, TensorDict steps, the policy call) is paid on both
+cores at once.
+
+The *collection policy* only samples actions, from the same network as the learner's actor, with
+a single module call per step (no distribution object, no log-probability): :class:`TanhSample` for a
+tanh-Gaussian actor (PPO, SAC), :class:`NoisyAction` for a deterministic one (TD3, DDPG). PPO
+computes the log-probabilities of the collected actions once per batch with its actor.
+
+The physics time of the collected frames comes from the workers' environments, through the
+training env's ``info["physics_time"]`` (the env's cumulative seconds inside stepSimulation, read
+into the TensorDict): :class:`PhysicsClock` turns it into seconds per batch. The training env's
+``info["success"]`` is read too (episode success rates while training).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.data import Composite, Unbounded
+from torchrl.envs import EnvBase, GymWrapper, RewardSum, TransformedEnv
+from torchrl.envs.gym_like import BaseInfoDictReader
+
+#: The training env's info keys read into the collected data: cumulative physics seconds, success.
+PHYSICS_KEY, SUCCESS_KEY = "physics_time", "success"
+
+
+class InfoReader(BaseInfoDictReader):
+    """Reads ``info["physics_time"]`` (float64 seconds) and ``info["success"]`` (bool) into the
+    step's TensorDict; a key the env does not report reads as 0 / False."""
+
+    def __init__(self) -> None:
+        self._spec = Composite({PHYSICS_KEY: Unbounded((), dtype=torch.float64),
+                                SUCCESS_KEY: Unbounded((), dtype=torch.bool)}, shape=[])
+
+    def __call__(self, info_dict: dict[str, Any], tensordict: TensorDictBase) -> TensorDictBase:
+        tensordict.set(PHYSICS_KEY, torch.tensor(float(info_dict.get(PHYSICS_KEY, 0.0)), dtype=torch.float64))
+        tensordict.set(SUCCESS_KEY, torch.tensor(bool(info_dict.get(SUCCESS_KEY, False))))
+        return tensordict
+
+    @property
+    def info_spec(self) -> Composite:
+        return self._spec
+
+
+class TorchRLEnv:
+    """A picklable factory of the TorchRL view of ``make_env()`` (workers build their own): a
+    GymWrapper reading ``info["physics_time"]`` and ``info["success"]``, with episode returns
+    summed (``episode_reward``)."""
+
+    def __init__(self, make_env: Callable[[], gym.Env]) -> None:
+        self.make_env = make_env
+
+    def __call__(self) -> TransformedEnv:
+        env = GymWrapper(self.make_env(), device="cpu")
+        env.set_info_dict_reader(InfoReader())
+        return TransformedEnv(env, RewardSum())
+
+
+class TanhSample(nn.Module):
+    """``observation -> action``: a sample of the tanh-Gaussian actor whose ``net`` outputs
+    ``(loc, scale)`` (:func:`kgad.algos.ppo.build_actor`), squashed by the distribution's own
+    transforms (TorchRL's safe tanh), the same operations as the actor's sampling."""
+
+    def __init__(self, net: nn.Module, transforms: list) -> None:
+        super().__init__()
+        self.net = net
+        self.transforms = transforms
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        loc, scale = self.net(observation)
+        action = loc + scale * torch.randn_like(loc)
+        for t in self.transforms:
+            action = t(action)
+        return action
+
+
+class NoisyAction(nn.Module):
+    """``observation -> clamp(actor(observation) + N(0, sigma^2), -1, 1)``: a deterministic actor
+    explored by additive Gaussian noise of constant ``sigma`` (TD3, DDPG)."""
+
+    def __init__(self, net: nn.Module, sigma: float) -> None:
+        super().__init__()
+        self.net = net
+        self.sigma = sigma
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        action = self.net(observation)
+        return (action + self.sigma * torch.randn_like(action)).clamp(-1.0, 1.0)
+
+
+def collection_policy(sampler: nn.Module) -> TensorDictModule:
+    """The collector's policy: ``sampler`` between the ``observation`` and ``action`` keys."""
+    return TensorDictModule(sampler, in_keys=["observation"], out_keys=["action"])
+
+
+def make_collector(
+    env_factory: TorchRLEnv,
+    policy: TensorDictModule,
+    *,
+    workers: int,
+    frames_per_batch: int,
+    total_frames: int,
+    seed: int,
+    init_random_frames: int = 0,
+    env: EnvBase | None = None,
+) -> Collector | MultiSyncCollector:
+    """A collector of ``total_frames`` in batches of ``frames_per_batch``, in this process or in
+    ``workers`` processes (their envs seeded ``seed, seed + 1, ...``); every worker runs one torch
+    thread. ``env``, one env the caller already built from ``env_factory``, is stepped by a
+    one-worker collector and closed otherwise."""
+    if workers < 1:
+        raise ValueError(f"budget.train_workers={workers!r} is not allowed: it must be >= 1")
+    if frames_per_batch % workers:
+        raise ValueError(
+            f"budget.frames_per_batch={frames_per_batch} is not allowed with budget.train_workers={workers}: "
+            f"it must be a multiple of the workers (each collects an equal share)"
+        )
+    common = dict(frames_per_batch=frames_per_batch, total_frames=total_frames, device="cpu",
+                  init_random_frames=init_random_frames or None, trust_policy=True,
+                  auto_register_policy_transforms=False)
+    collector: Collector | MultiSyncCollector
+    if workers == 1:
+        collector = Collector(env if env is not None else env_factory, policy, track_traj_ids=False, **common)
+    else:
+        if env is not None:
+            env.close()
+        collector = MultiSyncCollector([env_factory] * workers, policy, cat_results="stack", num_threads=1,
+                                       num_sub_threads=1, **common)
+    collector.set_seed(seed)
+    return collector
+
+
+class PhysicsClock:
+    """Seconds of physics in each collected batch, from the workers' cumulative ``physics_time``:
+    per worker (a row of the batch), its last value minus its last value of the batch before (for
+    the first batch, its value at the first observation)."""
+
+    def __init__(self) -> None:
+        self.last: torch.Tensor | None = None
+
+    def batch(self, data: TensorDict) -> float:
+        if PHYSICS_KEY not in data.keys():
+            return 0.0
+        rows = data.reshape(-1, data.shape[-1]) if data.ndim > 1 else data.unsqueeze(0)
+        end = rows["next", PHYSICS_KEY][:, -1]
+        start = rows[PHYSICS_KEY][:, 0] if self.last is None else self.last
+        self.last = end.clone()
+        return float((end - start).sum())

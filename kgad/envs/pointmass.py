@@ -1,0 +1,40 @@
+"""A point mass on a line: the tiny analytic task with a known optimum that every learner must solve
+(a check of a learner, and of the collection and evaluation paths, in a few seconds)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+#: Steps per episode.
+STEPS = 20
+#: |x| below which an episode's end counts as a success (one full step of the action).
+TOLERANCE = 0.1
+
+
+class PointMass(gym.Env):
+    """x in [-1, 1], moved by the action: x += 0.1 a, a in [-1, 1]. Reward -|x| per step, 20 steps
+    from x ~ U(-1, 1). The optimum drives x to 0 (within 10 steps from anywhere) and holds it: the
+    final |x| is 0, against ~0.5 for a random policy. Its info carries the keys every training env
+    reports (``physics_time``: none here, ``success``: the final |x| within :data:`TOLERANCE`)."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.x, self.t = float(self.np_random.uniform(-1, 1)), 0
+        return self._obs(), self._info()
+
+    def step(self, action):
+        self.x = float(np.clip(self.x + 0.1 * float(np.clip(action[0], -1, 1)), -1, 1))
+        self.t += 1
+        return self._obs(), -abs(self.x), False, self.t >= STEPS, self._info()
+
+    def _obs(self) -> np.ndarray:
+        return np.array([self.x], dtype=np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        return {"physics_time": 0.0, "success": self.t >= STEPS and abs(self.x) < TOLERANCE}
