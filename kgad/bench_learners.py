@@ -65,7 +65,8 @@ def sb3_ppo(make_env, algo: dict[str, Any], frames: int, batch: int, n_envs: int
 
 def main(argv: list[str]) -> dict[str, Any]:
     parser = argparse.ArgumentParser(prog="python -m kgad.bench_learners")
-    parser.add_argument("--frames", type=int, default=8192, help="PPO frames per run (default 8 batches of 1024)")
+    parser.add_argument("--frames", type=int, default=40960,
+                        help="PPO frames per run (default: a paper cell's 40 batches of 1024)")
     parser.add_argument("--off-policy-frames", type=int, default=2048)
     args, overrides = parser.parse_known_args(argv)
     register_configs()
