@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 TRACKING_URI ?= sqlite:///mlflow.db
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test test-fast test-full lint typecheck ui bench clean
+.PHONY: help install run test test-fast test-full lint typecheck ui bench reproduce-tables clean
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -47,6 +47,9 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 	# Stable-Baselines3 only as the benchmark's reference, --no-deps so the torch pin holds
 	$(PIP) install --quiet --no-deps 'stable-baselines3==2.9.2'
 	$(PY) -m kgad.bench_learners
+
+reproduce-tables: $(STAMP)  ## rewrite the README's tables from the logged runs in $(TRACKING_URI) (kgad.tables)
+	$(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment learners_cube --readme README.md
 
 clean:  ## remove run outputs (keeps .venv and mlflow.db)
 	rm -rf outputs multirun .pytest_cache .ruff_cache .mypy_cache

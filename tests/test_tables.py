@@ -1,0 +1,63 @@
+"""Tables are built from the logged runs: replicates grouped by their tags, means over the
+FINISHED runs only, the others counted beside; the README is rewritten between its markers."""
+
+from __future__ import annotations
+
+import mlflow
+import pytest
+from mlflow.tracking import MlflowClient
+
+from kgad.tables import main, markdown, markers, rows, write_between
+
+
+def log(client: MlflowClient, exp: str, algo: str, seed: int, success: float, status: str = "FINISHED") -> None:
+    run = client.create_run(exp, tags={"task": "cube", "algo": algo, "kg_prior": "on", "budget": "paper",
+                                       "parameter": "force", "seed": str(seed)})
+    client.log_metric(run.info.run_id, "eval/success_rate", success)
+    client.log_metric(run.info.run_id, "time/cell_s", 100.0 * seed)
+    client.set_terminated(run.info.run_id, status)
+
+
+@pytest.fixture
+def store(tmp_path):
+    uri = f"sqlite:///{tmp_path}/t.db"
+    client = MlflowClient(tracking_uri=uri)
+    exp = client.create_experiment("learners_cube")
+    log(client, exp, "ppo", 1, 0.2)
+    log(client, exp, "ppo", 2, 0.6)
+    log(client, exp, "ppo", 3, 0.9, status="KILLED")  # not averaged in
+    log(client, exp, "sac", 1, 0.0)
+    yield uri
+    mlflow.set_tracking_uri(None)
+
+
+def test_rows_average_finished_replicates_and_count_the_rest(store):
+    table = {r.group["algo"]: r for r in rows(store, "learners_cube")}
+    assert table["ppo"].seeds == ["1", "2"]
+    assert table["ppo"].mean["eval/success_rate"] == pytest.approx(0.4)
+    assert table["ppo"].std["eval/success_rate"] == pytest.approx(0.2)
+    assert table["ppo"].mean["time/cell_s"] == pytest.approx(150.0)
+    assert table["ppo"].unfinished == {"KILLED": 1}
+    assert table["sac"].mean["eval/success_rate"] == 0.0 and table["sac"].unfinished == {}
+    text = markdown(list(table.values()))
+    assert "| cube | ppo | on | paper | force | 1,2 | 40.0% ± 20.0% |" in text and "1 KILLED" in text
+
+
+def test_the_readme_is_rewritten_between_the_markers_only(store, tmp_path, capsys):
+    begin, end = markers("learners_cube")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"before\n{begin}\nold table\n{end}\nafter\n")
+    assert main(["--tracking-uri", store, "--readme", str(readme)]) == 0
+    body = readme.read_text()
+    assert body.startswith(f"before\n{begin}\n| task |") and body.endswith(f"{end}\nafter\n")
+    assert "old table" not in body
+    with pytest.raises(SystemExit, match="no .* markers"):
+        write_between(tmp_path / "README.md", "<!-- x -->", "<!-- y -->", "t", "kgad.tables")
+
+
+def test_a_missing_store_or_experiment_is_refused_by_name(store, tmp_path):
+    with pytest.raises(SystemExit, match="names no SQLite file"):
+        rows(f"sqlite:///{tmp_path}/typo.db", "learners_cube")
+    assert not (tmp_path / "typo.db").exists()
+    with pytest.raises(SystemExit, match="no experiment 'nope'"):
+        rows(store, "nope")
