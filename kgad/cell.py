@@ -154,6 +154,9 @@ def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
         generic=OmegaConf.to_container(cfg.generic),  # type: ignore[arg-type]
         graph_path=cfg.kg_prior.graph,
         strict=strict,
+        use_experience=cfg.kg_prior.experience,
+        algorithm=cfg.algo.name,
+        min_frames=cfg.budget.total_frames,
     )
 
 
@@ -167,6 +170,9 @@ def tags_of(cfg: DictConfig) -> dict[str, object]:
         "value": cfg.parameter.value,
         "seed": cfg.seed,
         "budget": cfg.budget.name,
+        # the knowledge that reached the cell (write-back records it with its experience)
+        "mechanisms": "bounds,fixed,reward" if cfg.kg_prior.enabled else "none",
+        "experience": cfg.kg_prior.enabled and cfg.kg_prior.experience,
     }
 
 
@@ -227,6 +233,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
                 "time/physics_train_s": trained.physics_time,
                 "time/learn_s": trained.learn_time,
                 "train/gradient_steps": trained.gradient_steps,
+                "train/frames": trained.frames,
                 "time/collect_s": trained.collect_time,
                 "time/eval_s": result.wall_time,
                 "time/cell_s": wall,

@@ -129,6 +129,10 @@ class KGPriorConfig:
     name: str = MISSING  #: "on" or "off" (tag `kg_prior`).
     enabled: bool = MISSING  #: use the graph's bounds and recommended values.
     graph: str | None = None  #: a Turtle file or folder; null for the shipped graph.
+    #: use the graph's recorded design experience (only that of the cell's algorithm whose runs
+    #: trained at least the cell's frames); false: resolve as if none were recorded, so a rerun
+    #: of an old sweep resolves the same design after its optima were written back.
+    experience: bool = True
 
 
 @dataclass

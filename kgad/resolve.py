@@ -79,11 +79,16 @@ def resolve_design(
     generic: Mapping[str, Mapping[str, float]] | None = None,
     graph_path: str | None = None,
     strict: bool = True,
+    use_experience: bool = True,
+    algorithm: str | None = None,
+    min_frames: int = 0,
 ) -> Resolution:
     """Resolve the design of one cell; raise DesignError naming any value outside its range.
 
     With ``strict=False`` (the probe: checking what the physics does with any design) values
-    outside their ranges are kept; :func:`violations` lists them.
+    outside their ranges are kept; :func:`violations` lists them. With ``kg_enabled``, the graph's
+    recorded experience is used if ``use_experience``, and only that of ``algorithm`` whose runs
+    trained at least ``min_frames`` frames.
     """
     if swept not in PARAMETERS:
         raise DesignError(f"parameter.name={swept!r} is not allowed; allowed: {', '.join(PARAMETERS)}")
@@ -95,7 +100,7 @@ def resolve_design(
         raise DesignError(f"design.{sorted(unknown)[0]} is not a design parameter; allowed: {', '.join(PARAMETERS)}")
 
     if kg_enabled:
-        rec = kg.recommendation(graph, task)
+        rec = kg.recommendation(graph, task, use_experience=use_experience, algorithm=algorithm, min_frames=min_frames)
         base = rec.design
         sources = {p: f"graph experience {rec.experience[p]}" if p in rec.experience else "graph" for p in PARAMETERS}
     else:

@@ -83,13 +83,22 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path):
 
     graph = tmp_path / "graph"
     shutil.copytree(DEFAULT_PATH, graph)
-    proc = run_cli(tmp_path, "task=gear", "parameter=force", "parameter.bin=1,8", f"kg_prior.graph={graph}", multirun=True)
+    proc = run_cli(tmp_path, "task=gear", "parameter=force", "parameter.bin=1,5,8", f"kg_prior.graph={graph}",
+                   multirun=True)
     assert proc.returncode == 0, proc.stderr[-3000:]
     sweep = runs(tmp_path)
-    assert [r.info.status for r in sweep] == ["FINISHED", "FINISHED"]
+    assert [r.info.status for r in sweep] == ["FINISHED"] * 3
+    assert {r.data.metrics["train/frames"] for r in sweep} == {256.0}
     best = max(sweep, key=lambda r: r.data.metrics["eval/avg_reward"])
     update = subprocess.run(
         [sys.executable, "-m", "kgad.kg", "update", "--from-mlflow", "test",
+         "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", "--graph", str(graph)],
+        capture_output=True, text=True, timeout=300,
+    )
+    # smoke cells are no evidence at the default threshold (the paper's budget) ...
+    assert update.returncode == 1 and "trained 256..256 frames, fewer than the 40960 required" in update.stderr
+    update = subprocess.run(  # ... but are when the threshold is lowered to them
+        [sys.executable, "-m", "kgad.kg", "update", "--from-mlflow", "test", "--min-frames", "256",
          "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", "--graph", str(graph)],
         capture_output=True, text=True, timeout=300,
     )
@@ -105,6 +114,16 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path):
     assert design["sources"]["force"].startswith("graph experience kgad:Experience_Gear_force_")
     assert last.data.tags["graph_hash"] != sweep[0].data.tags["graph_hash"]  # the graph has learnt
     assert design["design"]["force"] == pytest.approx(added["optimal_value"])
+    # an ablation turns experience off: the cell resolves what the sweep's cells resolved
+    proc = run_cli(tmp_path, "task=gear", "parameter=length", f"kg_prior.graph={graph}", "kg_prior.experience=false")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    last = runs(tmp_path)[-1]
+    assert last.data.tags["experience"] == "False"
+    from kgad.kg import load_graph, recommendation
+
+    rules = recommendation(load_graph(graph), "Gear", use_experience=False).design.force
+    assert rules != pytest.approx(added["optimal_value"])
+    assert float(last.data.params["design.resolved.force"]) == pytest.approx(rules)
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ddpg"])

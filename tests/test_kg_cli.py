@@ -167,21 +167,28 @@ def test_cli_as_a_module_prints_json_last():
 # --- write-back ----------------------------------------------------------------------------------
 
 
-def _runs(values_rewards: dict[float, list[float]], parameter: str = "force", task: str = "Cube") -> list[xp.RunRecord]:
+def _runs(values_rewards: dict[float, list[float]], parameter: str = "force", task: str = "Cube",
+          algorithm: str = "ppo", frames: int = xp.MIN_FRAMES) -> list[xp.RunRecord]:
     out = []
     for value, rewards in values_rewards.items():
         for seed, reward in enumerate(rewards):
             out.append(
                 xp.RunRecord(
-                    run_id=f"run-{parameter}-{value}-{seed}", task=task, parameter=parameter, algorithm="ppo",
-                    kg_prior=True, budget="smoke", seed=seed, value=value, reward=reward,
+                    run_id=f"run-{parameter}-{value}-{seed}", task=task, parameter=parameter, algorithm=algorithm,
+                    kg_prior=True, budget="paper", seed=seed, value=value, reward=reward, frames=frames,
+                    mechanisms="bounds,fixed,reward", graph_hash="abc",
                 )
             )
     return out
 
 
+#: a sound sweep: three values of the force, two seeds each; 70 N has the best mean reward
+SWEEP = {60.0: [1.0, 3.0], 70.0: [4.0, 6.0], 80.0: [2.0, 2.0]}
+
+
 def test_optima_pick_the_best_mean_with_its_spread():
-    (best,) = xp.optima(_runs({60.0: [1.0, 3.0], 70.0: [4.0, 6.0], 80.0: [5.0, 4.0]}), "exp")
+    (best,), refused = xp.optima(_runs({60.0: [1.0, 3.0], 70.0: [4.0, 6.0], 80.0: [5.0, 4.0]}), "exp")
+    assert refused == []
     assert best.optimal_value == 70.0 and best.reward_mean == 5.0 and best.reward_std == pytest.approx(1.0)
     assert best.runs == ("run-force-70.0-0", "run-force-70.0-1") and best.seeds == (0, 1)
     assert (best.values_compared, best.runs_compared) == (3, 6)
@@ -189,7 +196,7 @@ def test_optima_pick_the_best_mean_with_its_spread():
 
 def test_write_back_round_trip_and_idempotence(graph_dir):
     before = load_graph(graph_dir)
-    exps = xp.optima(_runs({60.0: [1.0, 3.0], 70.0: [4.0, 6.0]}), "exp")
+    exps, _ = xp.optima(_runs(SWEEP), "exp")
     first = xp.write_experience(exps, graph_dir)
     assert len(first.added) == 1 and first.file == graph_dir / "experience.ttl"
     after = load_graph(graph_dir)  # parses and conforms to the shapes
@@ -200,7 +207,7 @@ def test_write_back_round_trip_and_idempotence(graph_dir):
     assert after.value(node, KGAD.kgPrior).toPython() is True and str(after.value(node, KGAD.algorithm)) == "ppo"
     assert len(after) > len(before)
     text = (graph_dir / "experience.ttl").read_text()
-    second = xp.write_experience(xp.optima(_runs({60.0: [1.0, 3.0], 70.0: [4.0, 6.0]}), "exp"), graph_dir)
+    second = xp.write_experience(xp.optima(_runs(SWEEP), "exp")[0], graph_dir)
     assert second.added == [] and len(second.unchanged) == 1
     assert (graph_dir / "experience.ttl").read_text() == text and len(load_graph(graph_dir)) == len(after)
 
@@ -208,7 +215,8 @@ def test_write_back_round_trip_and_idempotence(graph_dir):
 def test_recommend_prefers_experience_and_says_so(graph_dir):
     base = recommendation(load_graph(graph_dir), "cube")
     value = round(base.design.force * 1.1, 3)  # inside the bounds
-    xp.write_experience(xp.optima(_runs({value: [9.0], base.design.force: [1.0]}), "exp"), graph_dir)
+    sweep = {value: [9.0], base.design.force: [1.0], round(base.design.force * 1.05, 3): [2.0]}
+    xp.write_experience(xp.optima(_runs(sweep), "exp")[0], graph_dir)
     rec = recommendation(load_graph(graph_dir), "cube")
     assert rec.design.force == pytest.approx(value)
     assert rec.sources["force"].startswith("experience kgad:Experience_Cube_force_") and "force" in rec.experience
@@ -216,7 +224,7 @@ def test_recommend_prefers_experience_and_says_so(graph_dir):
 
 
 def test_write_is_atomic_when_the_result_is_invalid(graph_dir, monkeypatch):
-    exps = xp.optima(_runs({60.0: [1.0]}), "exp")
+    exps, _ = xp.optima(_runs(SWEEP), "exp")
     original = xp._triples
 
     def broken(graph, exp, source):
@@ -239,7 +247,7 @@ def test_update_from_mlflow(graph_dir, tmp_path, capsys):
     client = MlflowClient(tracking_uri=uri)
     exp_id = client.create_experiment("sweep")
     ids = {}
-    for value, seed, reward in [(0.05, 0, 1.0), (0.05, 1, 2.0), (0.07, 0, 5.0), (0.07, 1, 3.0)]:
+    for value, seed, reward in [(0.05, 0, 1.0), (0.05, 1, 2.0), (0.07, 0, 5.0), (0.07, 1, 3.0), (0.09, 0, 0.0)]:
         run = client.create_run(exp_id)
         tags = {"task": "egg", "parameter": "length", "algo": "ppo", "kg_prior": "on", "seed": seed,
                 "value": value, "budget": "smoke"}
@@ -247,13 +255,14 @@ def test_update_from_mlflow(graph_dir, tmp_path, capsys):
             client.set_tag(run.info.run_id, k, str(v))
         client.log_param(run.info.run_id, "task.object", "Egg")
         client.log_metric(run.info.run_id, "eval/avg_reward", reward)
+        client.log_metric(run.info.run_id, "train/frames", 40960)
         client.set_terminated(run.info.run_id, "FINISHED")
         ids[(value, seed)] = run.info.run_id
     failed = client.create_run(exp_id)  # a crashed cell is not evidence
     client.set_terminated(failed.info.run_id, "FAILED")
 
     code, report, _ = run_cli(capsys, "update", "--from-mlflow", "sweep", "--tracking-uri", uri, "--graph", str(graph_dir))
-    assert code == 0 and report is not None and report["runs_read"] == 4
+    assert code == 0 and report is not None and report["runs_read"] == 5 and report["refused"] == []
     (added,) = report["added"]
     assert added["optimal_value"] == 0.07 and added["reward_mean"] == 4.0 and added["reward_std"] == 1.0
     assert sorted(added["runs"]) == sorted([ids[(0.07, 0)], ids[(0.07, 1)]])
@@ -263,3 +272,51 @@ def test_update_from_mlflow(graph_dir, tmp_path, capsys):
     assert report["design"]["length"] == pytest.approx(0.07) and report["sources"]["length"].startswith("experience")
     code, _, err = run_cli(capsys, "update", "--from-mlflow", "nope", "--tracking-uri", uri, "--graph", str(graph_dir))
     assert code == 1 and "no MLflow experiment 'nope'" in err and "sweep" in err
+
+
+def test_unsound_sweeps_are_refused_with_their_reason():
+    # two values compared only
+    exps, refused = xp.optima(_runs({60.0: [1.0], 70.0: [2.0]}), "exp")
+    assert exps == [] and "compared 2 value(s) of force, fewer than the 3 required" in refused[0].reason
+    # a run that trained 0 frames is no evidence, however high its reward
+    untrained = _runs({90.0: [100.0]}, frames=0)
+    (best,), refused = xp.optima(_runs(SWEEP) + untrained, "exp")
+    assert best.optimal_value == 70.0 and best.frames == xp.MIN_FRAMES
+    assert "1 run(s) trained 0..0 frames, fewer than the 40960 required" in refused[0].reason
+
+
+def test_recommend_uses_only_experience_of_the_same_learner_and_enough_frames(graph_dir):
+    base = recommendation(load_graph(graph_dir), "cube")
+    f = base.design.force
+    sweep = {round(f * 1.1, 3): [9.0], round(f * 1.05, 3): [2.0], round(f, 3): [1.0]}
+    xp.write_experience(xp.optima(_runs(sweep, algorithm="sac", frames=50_000), "exp")[0], graph_dir)
+    graph = load_graph(graph_dir)
+    node = next(graph.subjects(rdflib.RDF.type, KGAD.DesignExperience))
+    assert graph.value(node, KGAD.budgetFrames).toPython() == 50_000
+    assert str(graph.value(node, KGAD.mechanisms)) == "bounds,fixed,reward" and str(graph.value(node, KGAD.graphHash)) == "abc"
+    assert recommendation(graph, "cube", algorithm="sac", min_frames=40_960).design.force == pytest.approx(f * 1.1, rel=1e-3)
+    assert recommendation(graph, "cube", algorithm="ppo").design == base.design  # another learner's optimum
+    assert recommendation(graph, "cube", algorithm="sac", min_frames=100_000).design == base.design  # a longer budget
+
+
+def _write_one(args):
+    graph_dir, values = args
+    return len(xp.write_experience(xp.optima(_runs(values), "exp")[0], graph_dir).added)
+
+
+def test_two_writers_at_once_lose_nothing_and_the_file_keeps_its_mode(graph_dir):
+    import multiprocessing
+    import os
+    import stat
+
+    target = graph_dir / "experience.ttl"
+    target.write_text("# experience\n")
+    os.chmod(target, 0o640)
+    sweeps = [{60.0 + i: [1.0], 70.0 + i: [3.0], 80.0 + i: [2.0]} for i in (0.0, 0.5)]
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        assert pool.map(_write_one, [(graph_dir, s) for s in sweeps]) == [1, 1]
+    graph = load_graph(graph_dir)
+    values = sorted(graph.value(n, KGAD.optimalValue).toPython()
+                    for n in graph.subjects(rdflib.RDF.type, KGAD.DesignExperience))
+    assert values == [70.0, 70.5]
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640

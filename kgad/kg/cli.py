@@ -6,12 +6,16 @@ graph). Where the answer is data, the last line of stdout is one JSON object; lo
   bounds task=cube parameter=force [length=.. force=.. friction=.. stroke=..]
         the feasible interval of one parameter given the others (default: the recommended
         design's values), with the binding constraint at each end
-  recommend task=gear      a mutually consistent design, with the source of each value
+  recommend task=gear [--algorithm ppo] [--min-frames N] [--no-experience]
+                           a mutually consistent design, with the source of each value
   query "SELECT ..."       a SPARQL SELECT or ASK over the graph
   validate                 SHACL validation; exit 1 with the violations listed if it fails
   show [--out DIR]         the graph as a PNG and an interactive HTML page (experience highlighted)
   export [--format cypher|neosemantics] [--out FILE]   for Neo4j users
-  update --from-mlflow EXPERIMENT [--tracking-uri URI]  write the experiment's optima back
+  update --from-mlflow EXPERIMENT [--tracking-uri URI] [--min-frames N] [--min-values K]
+                           write the optima of the experiment's sound sweeps back (>= K values
+                           compared, every run FINISHED with >= N frames trained; default 3
+                           and 40960); the refused sweeps are listed with their reason
 
 Exit status: 0 done, 1 the graph is malformed or the question has no answer, 2 a bad command line.
 """
@@ -89,7 +93,8 @@ def cmd_recommend(args: argparse.Namespace) -> dict[str, Any]:
     if "task" not in kv:
         raise UsageError("recommend needs task=NAME")
     graph = kg.load_graph(args.graph)
-    rec = kg.recommendation(graph, kv["task"], use_experience=not args.no_experience)
+    rec = kg.recommendation(graph, kv["task"], use_experience=not args.no_experience, algorithm=args.algorithm,
+                            min_frames=args.min_frames)
     bounds = kg.design_bounds(graph, kv["task"], rec.design)
     return {
         "task": kv["task"],
@@ -177,19 +182,28 @@ def cmd_export(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_update(args: argparse.Namespace) -> dict[str, Any]:
     from kgad.kg import experience
 
+    args.min_frames = experience.MIN_FRAMES if args.min_frames is None else args.min_frames
+    args.min_values = experience.MIN_VALUES if args.min_values is None else args.min_values
+    if args.min_frames < 1 or args.min_values < 2:
+        raise UsageError(f"--min-frames {args.min_frames} / --min-values {args.min_values}: allowed are >= 1 / >= 2")
     records = experience.runs_from_mlflow(args.tracking_uri, args.from_mlflow)
-    optima = experience.optima(records, args.from_mlflow)
+    optima, refused = experience.optima(records, args.from_mlflow, min_frames=args.min_frames,
+                                        min_values=args.min_values)
+    for r in refused:
+        print(f"refused {r.task} {r.parameter} ({r.algorithm}): {r.reason}", file=sys.stderr)
     if not optima:
+        why = "; ".join(f"{r.task} {r.parameter} ({r.algorithm}): {r.reason}" for r in refused)
         raise LookupError(
-            f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri} has no FINISHED run with "
-            f"{experience.OBJECTIVE} and the cell tags (task, parameter, algo, kg_prior, seed, value)"
+            f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri} holds no sound sweep to write back: "
+            + (why or f"no FINISHED run with {experience.OBJECTIVE} and the cell tags "
+               "(task, parameter, algo, kg_prior, seed, value)")
         )
     result = experience.write_experience(
         optima, args.graph, source=f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri}"
     )
     for exp in result.added:
         print(f"added {exp.iri()}: {exp.parameter}={exp.optimal_value:.6g} for {exp.task}", file=sys.stderr)
-    return {"runs_read": len(records), **result.as_dict()}
+    return {"runs_read": len(records), "refused": [r.as_dict() for r in refused], **result.as_dict()}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -206,6 +220,9 @@ def parser() -> argparse.ArgumentParser:
     p = command("recommend", cmd_recommend, "a consistent design")
     p.add_argument("pairs", nargs="*")
     p.add_argument("--no-experience", action="store_true", help="ignore recorded design experience")
+    p.add_argument("--algorithm", default=None, help="use only the experience of this learner (default: any)")
+    p.add_argument("--min-frames", type=int, default=0,
+                   help="use only experience whose runs trained at least this many frames (default 0)")
     command("query", cmd_query, "a SPARQL SELECT or ASK").add_argument("sparql")
     command("validate", cmd_validate, "SHACL validation")
     command("show", cmd_show, "draw the graph (PNG + HTML)").add_argument("--out", default="outputs/kg")
@@ -215,6 +232,10 @@ def parser() -> argparse.ArgumentParser:
     p = command("update", cmd_update, "write an experiment's optima back")
     p.add_argument("--from-mlflow", required=True, metavar="EXPERIMENT")
     p.add_argument("--tracking-uri", default=DEFAULT_TRACKING_URI)
+    p.add_argument("--min-frames", type=int, default=None,
+                   help="least frames a run must have trained to count (default: the paper budget's 40960)")
+    p.add_argument("--min-values", type=int, default=None,
+                   help="least distinct swept values a sweep must compare (default 3)")
     return top
 
 

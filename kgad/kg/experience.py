@@ -1,11 +1,18 @@
 """Design experience: the optima of logged experiments, written back into the graph (paper 3.6).
 
 An experiment's finished MLflow runs are grouped by (task, swept parameter, algorithm, kg_prior,
-budget). Within a group the runs are grouped again by the swept value; the optimum is the value
-whose runs have the highest mean ``eval/avg_reward``. Each optimum becomes one
-``kgad:DesignExperience`` node with its provenance: the MLflow run ids at the optimum, the
-algorithm, kg_prior, seeds, budget, experiment, the date, the reward's mean and spread (standard
-deviation over those runs), and how many values and runs the sweep compared.
+knowledge mechanisms, budget, frames trained). Within a group the runs are grouped again by the
+swept value; the optimum is the value whose runs have the highest mean ``eval/avg_reward``.
+
+Only sound evidence is written: a run counts only if it FINISHED and trained at least
+``min_frames`` frames (its logged ``train/frames``; default :data:`MIN_FRAMES`, the paper's
+budget), and a group becomes experience only if it compared at least ``min_values`` swept values
+(default :data:`MIN_VALUES`). :func:`optima` returns the refused groups with the reason.
+
+Each optimum becomes one ``kgad:DesignExperience`` node with its provenance: the MLflow run ids
+at the optimum, the algorithm, kg_prior, the knowledge mechanisms, seeds, budget and its frames,
+the graph's hash when the runs were made, experiment, the date, the reward's mean and spread
+(standard deviation over those runs), and how many values and runs the sweep compared.
 
 Writing is atomic and idempotent. The node's IRI is a digest of what it was derived from (the
 experiment, the group and every run id of the group), so writing the same runs again finds the
@@ -13,22 +20,26 @@ node already there and adds nothing; new runs make a new node, and the old one s
 The new triples are appended to ``experience.ttl`` in the graph's folder (or to the graph file
 itself) through a temporary file that is parsed and SHACL-validated together with the rest of the
 graph before it atomically replaces the target: a crash or an invalid result leaves the graph as
-it was.
+it was. Concurrent writers take turns (an exclusive lock on a lock file beside the target), and
+the target keeps its permissions.
 
 :func:`kgad.kg.reasoning.recommend` prefers recorded experience (the most recent node per task and
-parameter) and says so in its sources.
+parameter, among those of the asking algorithm with at least the asking budget's frames) and
+says so in its sources.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
+import fcntl
 import hashlib
 import json
 import math
 import os
 import tempfile
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,6 +57,13 @@ EXPERIENCE_FILE = "experience.ttl"
 
 #: The metric whose mean over seeds picks the optimum.
 OBJECTIVE = "eval/avg_reward"
+#: The metric that says how many frames a run trained (a run without it trained none).
+FRAMES = "train/frames"
+#: Default least frames a run must have trained to count as evidence: the paper's budget
+#: (40,000 steps, 40,960 in batches of 1,024).
+MIN_FRAMES = 40_960
+#: Default least distinct swept values a sweep must compare before its optimum is experience.
+MIN_VALUES = 3
 
 
 @dataclass(frozen=True)
@@ -61,6 +79,9 @@ class RunRecord:
     seed: int
     value: float  #: the swept parameter's value
     reward: float  #: ``eval/avg_reward``
+    frames: int = 0  #: frames trained (metric ``train/frames``)
+    mechanisms: str = "none"  #: the knowledge mechanisms that were on (tag ``mechanisms``)
+    graph_hash: str = ""  #: the graph's hash when the run was made (tag ``graph_hash``)
 
 
 @dataclass(frozen=True)
@@ -81,6 +102,9 @@ class Experience:
     values_compared: int  #: distinct swept values in the sweep
     runs_compared: int  #: runs in the sweep
     digest: str  #: of the experiment, the group and all of its run ids
+    frames: int = 0  #: frames every run of the sweep trained
+    mechanisms: str = "none"  #: the knowledge mechanisms that were on
+    graph_hashes: tuple[str, ...] = ()  #: the graph's hashes when the runs were made
     recorded_at: dt.datetime = field(compare=False, default_factory=lambda: dt.datetime.now(dt.UTC))
 
     def iri(self) -> URIRef:
@@ -102,31 +126,63 @@ class Experience:
             "experiment": self.experiment,
             "values_compared": self.values_compared,
             "runs_compared": self.runs_compared,
+            "frames": self.frames,
+            "mechanisms": self.mechanisms,
+            "graph_hashes": list(self.graph_hashes),
         }
 
 
-def optima(records: Iterable[RunRecord], experiment: str) -> list[Experience]:
-    """The optimum of every (task, parameter, algorithm, kg_prior, budget) group of ``records``."""
-    groups: dict[tuple[str, str, str, bool, str], list[RunRecord]] = defaultdict(list)
+@dataclass(frozen=True)
+class Refused:
+    """A sweep that did not become experience, and why."""
+
+    task: str
+    parameter: str
+    algorithm: str
+    reason: str
+
+    def as_dict(self) -> dict[str, str]:
+        return {"task": self.task, "parameter": self.parameter, "algorithm": self.algorithm, "reason": self.reason}
+
+
+def optima(
+    records: Iterable[RunRecord], experiment: str, *, min_frames: int = MIN_FRAMES, min_values: int = MIN_VALUES
+) -> tuple[list[Experience], list[Refused]]:
+    """The optimum of every sound (task, parameter, algorithm, kg_prior, mechanisms, budget,
+    frames) group of ``records``, and the groups refused with their reason."""
+    groups: dict[tuple[str, str, str, bool, str, str, int], list[RunRecord]] = defaultdict(list)
+    short: dict[tuple[str, str, str], list[RunRecord]] = defaultdict(list)
     for rec in records:
         if rec.parameter not in PARAMETERS:
             raise ValueError(f"run {rec.run_id}: parameter {rec.parameter!r} is not one of {', '.join(PARAMETERS)}")
         if not (math.isfinite(rec.value) and math.isfinite(rec.reward)):
             continue  # a run without a finite value or reward tells nothing about the optimum
-        groups[(rec.task, rec.parameter, rec.algorithm, rec.kg_prior, rec.budget)].append(rec)
-    out = []
+        if rec.frames < min_frames:
+            short[(rec.task, rec.parameter, rec.algorithm)].append(rec)
+            continue
+        groups[(rec.task, rec.parameter, rec.algorithm, rec.kg_prior, rec.mechanisms, rec.budget, rec.frames)].append(rec)
+    out, refused = [], []
+    for (task, parameter, algorithm), recs in sorted(short.items()):
+        refused.append(Refused(task, parameter, algorithm, (
+            f"{len(recs)} run(s) trained {min(r.frames for r in recs)}..{max(r.frames for r in recs)} frames, "
+            f"fewer than the {min_frames} required (--min-frames)")))
     for key in sorted(groups):
         group = sorted(groups[key], key=lambda r: r.run_id)
+        task, parameter, algorithm, kg_prior, mechanisms, budget, frames = key
         by_value: dict[float, list[RunRecord]] = defaultdict(list)
         for rec in group:
             by_value[round(rec.value, 12)].append(rec)
+        if len(by_value) < min_values:
+            refused.append(Refused(task, parameter, algorithm, (
+                f"the sweep compared {len(by_value)} value(s) of {parameter}, fewer than the {min_values} required "
+                f"(--min-values)")))
+            continue
         best_value = max(by_value, key=lambda v: (_mean([r.reward for r in by_value[v]]), -v))
         best = by_value[best_value]
         rewards = [r.reward for r in best]
         digest = hashlib.sha256(
             json.dumps([experiment, *map(str, key), [r.run_id for r in group]]).encode()
         ).hexdigest()
-        task, parameter, algorithm, kg_prior, budget = key
         out.append(
             Experience(
                 task=task,
@@ -143,9 +199,12 @@ def optima(records: Iterable[RunRecord], experiment: str) -> list[Experience]:
                 values_compared=len(by_value),
                 runs_compared=len(group),
                 digest=digest,
+                frames=frames,
+                mechanisms=mechanisms,
+                graph_hashes=tuple(sorted({r.graph_hash for r in group if r.graph_hash})),
             )
         )
-    return out
+    return out, refused
 
 
 def _mean(xs: Sequence[float]) -> float:
@@ -203,6 +262,9 @@ def _record(run: Any) -> RunRecord | None:
         seed=int(tags["seed"]),
         value=value,
         reward=float(metrics[OBJECTIVE]),
+        frames=int(metrics.get(FRAMES, 0)),
+        mechanisms=tags.get("mechanisms", "none"),
+        graph_hash=tags.get("graph_hash", ""),
     )
 
 
@@ -236,6 +298,10 @@ def _triples(graph: rdflib.Graph, exp: Experience, source: str) -> rdflib.Graph:
     g.add((node, KGAD.algorithm, Literal(exp.algorithm)))
     g.add((node, KGAD.kgPrior, Literal(exp.kg_prior, datatype=XSD.boolean)))
     g.add((node, KGAD.budget, Literal(exp.budget)))
+    g.add((node, KGAD.budgetFrames, Literal(exp.frames, datatype=XSD.integer)))
+    g.add((node, KGAD.mechanisms, Literal(exp.mechanisms)))
+    for digest in exp.graph_hashes:
+        g.add((node, KGAD.graphHash, Literal(digest)))
     g.add((node, KGAD.experiment, Literal(exp.experiment)))
     g.add((node, KGAD.recordedAt, Literal(exp.recorded_at.replace(microsecond=0), datatype=XSD.dateTime)))
     g.add((node, DCTERMS.source, Literal(source)))
@@ -268,9 +334,29 @@ def target_file(path: str | os.PathLike[str] | None) -> Path:
 def write_experience(
     experiences: Sequence[Experience], graph_path: str | os.PathLike[str] | None = None, source: str = ""
 ) -> WriteResult:
-    """Add the experiences not yet in the graph at ``graph_path``; atomic, idempotent."""
-    graph = load_graph(graph_path)
+    """Add the experiences not yet in the graph at ``graph_path``; atomic, idempotent, one writer
+    at a time."""
     target = target_file(graph_path)
+    with _locked(target):
+        return _write_locked(experiences, graph_path, target, source)
+
+
+@contextlib.contextmanager
+def _locked(target: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``.<target stem>.lock`` beside the target (writers wait for each other)."""
+    lock = target.parent / f".{target.stem}.lock"
+    with open(lock, "a+") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+def _write_locked(
+    experiences: Sequence[Experience], graph_path: str | os.PathLike[str] | None, target: Path, source: str
+) -> WriteResult:
+    graph = load_graph(graph_path)  # read under the lock: another writer's nodes are seen
     added, unchanged = [], []
     new = rdflib.Graph()
     new.bind("kgad", KGAD)
@@ -292,6 +378,10 @@ def _append_atomically(target: Path, new: rdflib.Graph, graph_path: str | os.Pat
     text = old + ("\n" if old and not old.endswith("\n") else "") + header + new.serialize(format="turtle")
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     tmp = Path(tmp_name)
+    # mkstemp makes the file 0600: give it the target's mode (a new file: 0666 less the umask)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, (target.stat().st_mode & 0o7777) if target.exists() else (0o666 & ~umask))
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
@@ -318,22 +408,28 @@ def _validate_with(target: Path, candidate: Path, graph_path: str | os.PathLike[
 # --- reading experience back -------------------------------------------------------------------
 
 _EXPERIENCE = prepare(
-    """SELECT ?exp ?name ?value ?reward ?when WHERE {
+    """SELECT ?exp ?name ?value ?reward ?when ?algorithm ?frames WHERE {
         ?exp a kgad:DesignExperience ; kgad:forTask ?obj ; kgad:forParameter ?param ;
-             kgad:optimalValue ?value ; kgad:rewardMean ?reward ; kgad:recordedAt ?when .
+             kgad:optimalValue ?value ; kgad:rewardMean ?reward ; kgad:recordedAt ?when ;
+             kgad:algorithm ?algorithm ; kgad:budgetFrames ?frames .
         ?param kgad:parameterName ?name .
     }"""
 )
 
 
-def recorded(graph: rdflib.Graph, task: str) -> dict[str, tuple[URIRef, float, float]]:
-    """Per parameter, the most recent experience for ``task``: (node, optimal value, reward mean).
+def recorded(
+    graph: rdflib.Graph, task: str, *, algorithm: str | None = None, min_frames: int = 0
+) -> dict[str, tuple[URIRef, float, float]]:
+    """Per parameter, the most recent experience for ``task``: (node, optimal value, reward mean),
+    among the nodes of ``algorithm`` (None: any) whose runs trained at least ``min_frames``.
 
     Ties in date go to the higher reward.
     """
     obj = _object_node(graph, task)
     best: dict[str, tuple[Any, ...]] = {}
-    for exp, name, value, reward, when in rows(graph, _EXPERIENCE, {"obj": obj}):
+    for exp, name, value, reward, when, algo, frames in rows(graph, _EXPERIENCE, {"obj": obj}):
+        if (algorithm is not None and str(algo) != algorithm) or int(frames) < min_frames:
+            continue
         key = (when.toPython(), float(reward))
         if str(name) not in best or key > best[str(name)][0]:
             best[str(name)] = (key, exp, float(value), float(reward))

@@ -609,16 +609,21 @@ class Recommendation:
     experience: dict[str, str]
 
 
-def recommend(graph: rdflib.Graph, name: str, *, use_experience: bool = True) -> Design:
+def recommend(
+    graph: rdflib.Graph, name: str, *, use_experience: bool = True, algorithm: str | None = None, min_frames: int = 0
+) -> Design:
     """A design whose every parameter lies inside its own :func:`design_bounds` (see :func:`recommendation`)."""
-    return recommendation(graph, name, use_experience=use_experience).design
+    return recommendation(graph, name, use_experience=use_experience, algorithm=algorithm, min_frames=min_frames).design
 
 
-def recommendation(graph: rdflib.Graph, name: str, *, use_experience: bool = True) -> Recommendation:
+def recommendation(
+    graph: rdflib.Graph, name: str, *, use_experience: bool = True, algorithm: str | None = None, min_frames: int = 0
+) -> Recommendation:
     """A design whose every parameter lies inside its own :func:`design_bounds`, with its sources.
 
     Recorded design experience (``kgad:DesignExperience``, written back from experiments) is
-    preferred: the most recent optimum per parameter, kept inside its bound. Otherwise: friction
+    preferred: the most recent optimum per parameter among the experience of ``algorithm`` (None:
+    any) whose runs trained at least ``min_frames`` frames, kept inside its bound. Otherwise: friction
     is the best pad material's coefficient against the object's material (else the parameter's
     typical value); stroke and length are their lower bounds plus the graph's
     ``kgad:recommendationMargin``; force is its lower bound times ``kgad:recommendationFactor``.
@@ -635,7 +640,9 @@ def recommendation(graph: rdflib.Graph, name: str, *, use_experience: bool = Tru
     sources["friction"] = f"pad material {pad[0]}" if pad is not None else "typical value"
     experience: dict[str, str] = {}
     if use_experience:
-        for parameter, (exp_node, value, reward) in recorded(graph, name).items():
+        for parameter, (exp_node, value, reward) in recorded(
+            graph, name, algorithm=algorithm, min_frames=min_frames
+        ).items():
             preferred[parameter] = value
             experience[parameter] = curie(graph, exp_node)
             sources[parameter] = f"experience {curie(graph, exp_node)} (reward {reward:.4g})"
