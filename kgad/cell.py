@@ -160,6 +160,40 @@ def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
     )
 
 
+#: The evaluation figures a learning-curve point records (independent of the attempts per episode).
+CURVE_METRICS: tuple[str, ...] = ("eval/success_rate", "eval/lift_rate", "eval/damage_rate", "eval/grasp_reward")
+
+
+def curve_evaluator(cfg: DictConfig, make_eval_env: Callable[[], GraspEnv]) -> Callable[[TrainResult], None] | None:
+    """The learners' ``on_batch`` hook that evaluates the policy every ``budget.eval_every`` frames
+    on ``budget.curve_grasps`` fresh attempts (the evaluation yardstick, its own seeds) and adds
+    :data:`CURVE_METRICS` to the training curves at those frames; None if ``eval_every`` is 0. The
+    last point is the final evaluation's, so none is taken at the end of training."""
+    every, total = int(cfg.budget.eval_every), int(cfg.budget.total_frames)
+    if every < 0 or cfg.budget.curve_grasps < 1:
+        raise ValueError(f"budget.eval_every={every} / budget.curve_grasps={cfg.budget.curve_grasps} are not "
+                         f"allowed: they must be >= 0 / >= 1")
+    if every == 0:
+        return None
+    next_at = [every]
+
+    def on_batch(result: TrainResult) -> None:
+        if result.frames < next_at[0] or result.frames >= total:
+            return
+        next_at[0] = (result.frames // every + 1) * every
+        ev = evaluate(make_eval_env, result.actor, episodes=1, grasps=int(cfg.budget.curve_grasps),
+                      seed=cfg.seed + CURVE_SEED_OFFSET + result.frames, workers=1)
+        metrics = ev.metrics()
+        for name in CURVE_METRICS:
+            result.add(name, result.frames, metrics[name])
+
+    return on_batch
+
+
+#: Learning-curve evaluations take their seeds here (then + frames), apart from the final evaluation's.
+CURVE_SEED_OFFSET = 500_000
+
+
 def tags_of(cfg: DictConfig) -> dict[str, object]:
     return {
         "task": cfg.task.name,
@@ -214,6 +248,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
             seed=cfg.seed,
             workers=cfg.budget.train_workers,
             progress=not cfg.quiet,
+            on_batch=curve_evaluator(cfg, make_eval_env),
         )
         run.log_series((name, value, step) for name, pts in trained.curves.items() for step, value in pts)
 
@@ -237,7 +272,8 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
                 "time/collect_s": trained.collect_time,
                 "time/eval_s": result.wall_time,
                 "time/cell_s": wall,
-            }
+            },
+            step=trained.frames,  # the end of the learning curves
         )
         png = figures.reward_curve(trained.curves, run.artifact_dir / "reward_curve.png", run_name)
         run.log_file(png)

@@ -152,6 +152,11 @@ class BudgetConfig:
     #: (kgad.algos.collect); frames_per_batch must be a multiple of it. The envs of different
     #: workers are seeded differently, so the result depends on it (unlike eval_workers).
     train_workers: int = 2
+    #: a learning-curve evaluation every this many training frames (0: none): eval/success_rate,
+    #: lift_rate, damage_rate and grasp_reward at those frames, on curve_grasps fresh attempts
+    #: (the final evaluation, on the full protocol, is the series' last point).
+    eval_every: int = 0
+    curve_grasps: int = 20  #: grasp attempts of each learning-curve evaluation.
 
 
 class Arm(enum.Enum):

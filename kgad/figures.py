@@ -11,16 +11,22 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def reward_curve(curves: dict[str, list[tuple[int, float]]], path: Path, title: str) -> Path:
-    """Training curves of a cell: episode return and mean step reward against frames."""
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    for ax, key, label in (
-        (axes[0], "train/episode_return", "episode return"),
-        (axes[1], "train/step_reward", "mean step reward"),
-    ):
-        points = curves.get(key, [])
-        if points:
-            xs, ys = zip(*points, strict=True)
-            ax.plot(xs, ys, marker="o", markersize=3)
+    """Learning curves of a cell against frames: the episode return, the mean step reward, and the
+    success rate of the episodes that ended in training beside that of the periodic evaluations."""
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
+    panels = (
+        (axes[0], (("train/episode_return", "training episodes"),), "episode return"),
+        (axes[1], (("train/step_reward", "training steps"),), "mean step reward"),
+        (axes[2], (("train/success_rate", "training episodes"), ("eval/success_rate", "evaluation")), "success rate"),
+    )
+    for ax, series, label in panels:
+        for key, name in series:
+            points = curves.get(key, [])
+            if points:
+                xs, ys = zip(*points, strict=True)
+                ax.plot(xs, ys, marker="o", markersize=3, label=name)
+        if len(series) > 1:
+            ax.legend(fontsize=8)
         ax.set_xlabel("frames")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

@@ -35,11 +35,18 @@ def runs(tmp_path: Path) -> list:
 
 
 def test_smoke_cell_leaves_a_finished_run_with_eval_reward(tmp_path):
-    proc = run_cli(tmp_path, "task=cube", "parameter=force", "parameter.bin=4")
+    proc = run_cli(tmp_path, "task=cube", "parameter=force", "parameter.bin=4", "budget.eval_every=128",
+                   "budget.curve_grasps=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     (run,) = runs(tmp_path)
     assert run.info.status == "FINISHED"
     assert "eval/avg_reward" in run.data.metrics and "eval/success_rate" in run.data.metrics
+    # learning curves: a curve evaluation at 128 frames, the final evaluation at the end (256)
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    for name in ("eval/success_rate", "eval/grasp_reward"):
+        assert [m.step for m in client.get_metric_history(run.info.run_id, name)] == [128, 256]
+    assert [m.step for m in client.get_metric_history(run.info.run_id, "train/frames")] == [256]
+    assert run.data.metrics["train/frames"] == 256
     tags = run.data.tags
     assert (tags["task"], tags["algo"], tags["parameter"], tags["kg_prior"], tags["bin"]) == (
         "cube", "ppo", "force", "on", "4",
@@ -49,7 +56,7 @@ def test_smoke_cell_leaves_a_finished_run_with_eval_reward(tmp_path):
 
     assert tags["graph_hash"] == graph_digest()
     assert run.data.params["algo.lr"] == "0.005"
-    artifacts = {a.path for a in MlflowClient(f"sqlite:///{tmp_path}/mlflow.db").list_artifacts(run.info.run_id)}
+    artifacts = {a.path for a in client.list_artifacts(run.info.run_id)}
     assert {"config.yaml", "design.json", "reward_curve.png"} <= artifacts
     assert "MLflow run" in proc.stdout and run.info.run_id in proc.stdout
     assert "force law" in proc.stdout  # the binding constraint is reported

@@ -70,3 +70,31 @@ def test_experiment_files_are_global_overrides(compose_cfg):
         assert text.startswith("# @package _global_"), name
         cfg = compose_cfg(f"experiment={name}")
         assert cfg.task.name and cfg.parameter.name
+
+
+@pytest.mark.parametrize(("override", "match"), [
+    ("budget.eval_every=-1", r"budget.eval_every=-1 / budget.curve_grasps=20 are not allowed"),
+    ("budget.curve_grasps=0", r"budget.eval_every=8192 / budget.curve_grasps=0 are not allowed"),
+])
+def test_a_bad_learning_curve_setting_is_refused_naming_the_key(compose_cfg, override, match):
+    from kgad.cell import curve_evaluator
+
+    cfg = compose_cfg("budget=paper", override)
+    with pytest.raises(ValueError, match=match):
+        curve_evaluator(cfg, lambda: None)  # type: ignore[arg-type,return-value]
+
+
+def test_curve_points_fall_on_every_n_frames_before_the_end(compose_cfg, monkeypatch):
+    import kgad.cell as cell
+    from kgad.algos import EvalResult, TrainResult
+
+    calls = []
+    monkeypatch.setattr(cell, "evaluate", lambda *a, **k: calls.append(k["grasps"]) or EvalResult(
+        avg_reward=-4.0, std_reward=0.0, success_rate=0.5, lift_rate=1.0, grasps=k["grasps"]))
+    hook = cell.curve_evaluator(compose_cfg("budget=paper"), lambda: None)  # type: ignore[arg-type,return-value]
+    result = TrainResult(actor=None)  # type: ignore[arg-type]
+    for frames in range(1024, 40960 + 1, 1024):
+        result.frames = frames
+        hook(result)
+    assert [f for f, _ in result.curves["eval/success_rate"]] == [8192, 16384, 24576, 32768]  # 40960: the final's
+    assert calls == [20] * 4 and result.curves["eval/grasp_reward"][0] == (8192, -0.2)

@@ -8,3 +8,4 @@ frames_per_batch: 1024
 eval_episodes: 2
 eval_grasps: 5
 max_episode_steps: 100
+eval_every: 4096        # a learning-curve point every 4096 frames (budget.curve_grasps attempts)

@@ -32,13 +32,15 @@ def train(
     seed: int,
     workers: int = 1,
     progress: bool = True,
+    on_batch: Callable[[TrainResult], None] | None = None,
 ) -> TrainResult:
     """Train the learner ``algo["name"]`` with the hyperparameters ``algo``, with its
     ``torch_threads`` intra-op threads (:func:`kgad.algos.runtime.torch_threads`), its frames
-    collected by ``workers`` processes (:mod:`kgad.algos.collect`)."""
+    collected by ``workers`` processes (:mod:`kgad.algos.collect`). ``on_batch(result)`` is called
+    after every batch's update (the actor is ``result.actor``)."""
     name = algo.get("name")
     kwargs = dict(total_frames=total_frames, frames_per_batch=frames_per_batch, seed=seed, workers=workers,
-                  progress=progress)
+                  progress=progress, on_batch=on_batch)
     if name == "ppo":
         cfg: PPOConfig | OffPolicyConfig = PPOConfig(**algo)
         learner: Callable[..., TrainResult] = train_ppo

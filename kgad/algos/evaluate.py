@@ -129,11 +129,13 @@ class EvalResult:
     wall_time: float = 0.0
     physics_time: float = 0.0  #: seconds in the physics engine, summed over the workers
     workers: int = 1  #: processes that ran the attempts
+    grasps: int = 1  #: grasp attempts per evaluation episode
 
     def metrics(self) -> dict[str, float]:
         """The run contract's evaluation metrics."""
         return {
             "eval/avg_reward": self.avg_reward,
+            "eval/grasp_reward": self.avg_reward / max(1, self.grasps),
             "eval/std_reward": self.std_reward,
             "eval/task_reward": self.task_reward,
             "eval/design_cost": self.design_cost,
@@ -265,4 +267,5 @@ def summarise(
         wall_time=wall_time,
         physics_time=physics_time,
         workers=workers,
+        grasps=grasps,
     )

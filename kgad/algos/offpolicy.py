@@ -59,6 +59,7 @@ def train_offpolicy(
     seed: int,
     workers: int = 1,
     progress: bool = True,
+    on_batch: Callable[[TrainResult], None] | None = None,
 ) -> TrainResult:
     """Train ``cfg.name`` (sac, td3 or ddpg) on ``make_env()`` for ``total_frames`` steps collected
     by ``workers`` processes (call it through :func:`kgad.algos.train`, which also sets the torch
@@ -142,8 +143,11 @@ def train_offpolicy(
         result.record_stats(stats)
         collector.update_policy_weights_()
 
+        done = time.perf_counter()
+        result.learn_time += done - collected
+        if on_batch is not None:  # e.g. an evaluation every N frames; not counted as learning
+            on_batch(result)
         tic = time.perf_counter()
-        result.learn_time += tic - collected
         if progress:
             result.show_progress(cfg.name, total_frames, tic - start)
     if progress:
