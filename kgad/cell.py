@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from kgad import figures, kg, tracking
 from kgad.algos import EvalResult, TrainResult, evaluate, train
+from kgad.config import MECHANISMS
 from kgad.design import Bound
 from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.success import SuccessConfig
@@ -56,16 +57,17 @@ def reward_setup(cfg: DictConfig, res: Resolution, purpose: str) -> RewardSetup:
 
     The evaluation reward never depends on ``kg_prior``: the config's weights (``conf/reward``),
     the task's thresholds, and the design cost normalised by the generic range of each parameter,
-    so the same design scores the same number in either arm. With kg_prior=on the training
-    reward takes the graph's reward profile (weights, and the design-check facts of the
-    thresholds) and normalises the design cost by the graph's feasible ranges.
+    so the same design scores the same number in either arm. With the ``reward`` mechanism
+    (``kg_prior.reward``, on with kg_prior=on) the training reward takes the graph's reward
+    profile (weights, and the design-check facts of the thresholds) and normalises the design
+    cost by the cell's feasible ranges.
     """
     if purpose not in (EVAL, TRAIN):
         raise ValueError(f"purpose={purpose!r}; allowed: {EVAL}, {TRAIN}")
     reward = RewardConfig(**OmegaConf.to_container(cfg.reward, resolve=True))  # type: ignore[arg-type]
     thresholds = TaskThresholds(**OmegaConf.to_container(cfg.task.thresholds, resolve=True))  # type: ignore[arg-type]
     generic = generic_bounds(OmegaConf.to_container(cfg.generic), res.design)  # type: ignore[arg-type]
-    if purpose == TRAIN and cfg.kg_prior.enabled:
+    if purpose == TRAIN and cfg.kg_prior.reward:
         weights = kg.reward_weights(kg.load_graph(cfg.kg_prior.graph), cfg.task.object)
         reward, thresholds = graph_reward(reward, thresholds, weights)
         return RewardSetup("graph", reward, thresholds, dict(res.bounds))
@@ -150,7 +152,8 @@ def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
         bin=cfg.parameter.bin,
         value=cfg.parameter.value,
         pinned=OmegaConf.to_container(cfg.design),  # type: ignore[arg-type]
-        kg_enabled=cfg.kg_prior.enabled,
+        kg_bounds=cfg.kg_prior.bounds,
+        kg_fixed=cfg.kg_prior.fixed,
         generic=OmegaConf.to_container(cfg.generic),  # type: ignore[arg-type]
         graph_path=cfg.kg_prior.graph,
         strict=strict,
@@ -194,6 +197,11 @@ def curve_evaluator(cfg: DictConfig, make_eval_env: Callable[[], GraspEnv]) -> C
 CURVE_SEED_OFFSET = 500_000
 
 
+def mechanisms_of(cfg: DictConfig) -> str:
+    """The knowledge mechanisms that are on, comma-separated in :data:`MECHANISMS` order ("none")."""
+    return ",".join(m for m in MECHANISMS if cfg.kg_prior[m]) or "none"
+
+
 def tags_of(cfg: DictConfig) -> dict[str, object]:
     return {
         "task": cfg.task.name,
@@ -205,8 +213,9 @@ def tags_of(cfg: DictConfig) -> dict[str, object]:
         "seed": cfg.seed,
         "budget": cfg.budget.name,
         # the knowledge that reached the cell (write-back records it with its experience)
-        "mechanisms": "bounds,fixed,reward" if cfg.kg_prior.enabled else "none",
-        "experience": cfg.kg_prior.enabled and cfg.kg_prior.experience,
+        "mechanisms": mechanisms_of(cfg),
+        **{f"kg_prior.{m}": bool(cfg.kg_prior[m]) for m in MECHANISMS},
+        "experience": bool(cfg.kg_prior.fixed and cfg.kg_prior.experience),
     }
 
 

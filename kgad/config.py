@@ -122,12 +122,23 @@ class DesignConfig:
     stroke: float | None = None  #: stroke S, maximum opening between the fingers [m].
 
 
+#: The knowledge mechanisms a cell can switch (``kg_prior.<name>``), in their tag order.
+MECHANISMS: tuple[str, ...] = ("bounds", "fixed", "reward")
+
+
 @dataclass
 class KGPriorConfig:
     """Whether the knowledge graph guides the cell (the paper's KGPPO vs PPO ablation)."""
 
-    name: str = MISSING  #: "on" or "off" (tag `kg_prior`).
-    enabled: bool = MISSING  #: use the graph's bounds and recommended values.
+    name: str = MISSING  #: "on" or "off" (tag `kg_prior`; a mechanism set alone keeps the option's name).
+    #: mechanism `bounds`: the swept parameter's feasible range from the graph's rules (else the
+    #: generic range of conf `generic`).
+    bounds: bool = MISSING
+    #: mechanism `fixed`: the other parameters from the graph's recommendation (else the generic defaults).
+    fixed: bool = MISSING
+    #: mechanism `reward`: the graph's reward profile shapes the training reward (evaluation always
+    #: uses the one yardstick).
+    reward: bool = MISSING
     graph: str | None = None  #: a Turtle file or folder; null for the shipped graph.
     #: use the graph's recorded design experience (only that of the cell's algorithm whose runs
     #: trained at least the cell's frames); false: resolve as if none were recorded, so a rerun

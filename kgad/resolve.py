@@ -1,7 +1,9 @@
 """Design resolution: from a cell's config to the Design it evaluates, with where each value came from.
 
-kg_prior=on: the graph recommends every parameter and bounds the swept one given the others.
-kg_prior=off: generic ranges and defaults from ``conf/config.yaml`` (no graph).
+Two knowledge mechanisms act here, each switched alone (``kg_prior.bounds``, ``kg_prior.fixed``):
+*fixed*: the graph recommends every parameter's value (else the generic defaults of
+``conf/config.yaml``); *bounds*: the graph's rules give each parameter's feasible range given the
+others (else the generic ranges). kg_prior=on sets both, kg_prior=off neither.
 ``design.*`` pins a value; ``parameter.value`` or ``parameter.bin`` places the swept one.
 Every value is checked against its feasible range; a refused value names the range and the constraint.
 """
@@ -75,7 +77,8 @@ def resolve_design(
     bin: int | None = None,
     value: float | None = None,
     pinned: Mapping[str, float | None] | None = None,
-    kg_enabled: bool = True,
+    kg_bounds: bool = True,
+    kg_fixed: bool = True,
     generic: Mapping[str, Mapping[str, float]] | None = None,
     graph_path: str | None = None,
     strict: bool = True,
@@ -86,9 +89,10 @@ def resolve_design(
     """Resolve the design of one cell; raise DesignError naming any value outside its range.
 
     With ``strict=False`` (the probe: checking what the physics does with any design) values
-    outside their ranges are kept; :func:`violations` lists them. With ``kg_enabled``, the graph's
-    recorded experience is used if ``use_experience``, and only that of ``algorithm`` whose runs
-    trained at least ``min_frames`` frames.
+    outside their ranges are kept; :func:`violations` lists them. ``kg_bounds`` and ``kg_fixed``
+    are the two mechanisms of the module docstring. With ``kg_fixed``, the graph's recorded
+    experience is used if ``use_experience``, and only that of ``algorithm`` whose runs trained
+    at least ``min_frames`` frames.
     """
     if swept not in PARAMETERS:
         raise DesignError(f"parameter.name={swept!r} is not allowed; allowed: {', '.join(PARAMETERS)}")
@@ -99,13 +103,14 @@ def resolve_design(
     if unknown:
         raise DesignError(f"design.{sorted(unknown)[0]} is not a design parameter; allowed: {', '.join(PARAMETERS)}")
 
-    if kg_enabled:
+    if not (kg_bounds and kg_fixed) and generic is None:
+        raise DesignError("kg_prior.bounds=false or kg_prior.fixed=false needs the generic ranges (conf `generic`)")
+    if kg_fixed:
         rec = kg.recommendation(graph, task, use_experience=use_experience, algorithm=algorithm, min_frames=min_frames)
         base = rec.design
         sources = {p: f"graph experience {rec.experience[p]}" if p in rec.experience else "graph" for p in PARAMETERS}
     else:
-        if generic is None:
-            raise DesignError("kg_prior=off needs the generic ranges (conf `generic`)")
+        assert generic is not None
         consts = kg.gripper_constants(graph)
         base = Design(
             **{name: float(generic[name]["default"]) for name in PARAMETERS},
@@ -118,7 +123,7 @@ def resolve_design(
     sources.update(dict.fromkeys(pins, "override"))
 
     def ranges(d: Design) -> dict[str, Bound]:
-        return kg.design_bounds(graph, task, d) if kg_enabled else generic_bounds(generic or {}, d)
+        return kg.design_bounds(graph, task, d) if kg_bounds else generic_bounds(generic or {}, d)
 
     # Place the swept parameter within its range given the others.
     swept_range = ranges(design)[swept]

@@ -28,7 +28,8 @@ def test_defaults_are_the_documented_default_cell(compose_cfg):
     assert (cfg.task.name, cfg.algo.name, cfg.parameter.name, cfg.kg_prior.name, cfg.budget.name) == (
         "egg", "ppo", "length", "on", "quick",
     )
-    assert cfg.kg_prior.enabled is True  # the quoted "on" option, not a YAML boolean
+    assert cfg.kg_prior.name == "on"  # the quoted "on" option, not a YAML boolean
+    assert (cfg.kg_prior.bounds, cfg.kg_prior.fixed, cfg.kg_prior.reward) == (True, True, True)
     assert cfg.algo.lr == 0.005 and cfg.algo.minibatch_size == 256
     assert cfg.tracking.uri == "sqlite:///mlflow.db"
     assert cfg.task.lift_height == 0.10 and cfg.task.move_distance == 0.10
@@ -36,7 +37,8 @@ def test_defaults_are_the_documented_default_cell(compose_cfg):
 
 def test_kg_prior_off_composes_as_disabled(compose_cfg):
     cfg = compose_cfg("kg_prior=off")
-    assert cfg.kg_prior.enabled is False and cfg.kg_prior.name == "off"
+    assert (cfg.kg_prior.bounds, cfg.kg_prior.fixed, cfg.kg_prior.reward) == (False, False, False)
+    assert cfg.kg_prior.name == "off"
 
 
 def test_paper_budget_is_40k_steps_and_10x200_eval(compose_cfg):

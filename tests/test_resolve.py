@@ -50,7 +50,7 @@ def test_pinned_force_too_low_for_friction_is_refused_by_the_force_law():
 
 
 def test_kg_off_uses_generic_defaults_and_ranges():
-    res = resolve_design(task="Cube", swept="friction", bin=9, kg_enabled=False, generic=GENERIC)
+    res = resolve_design(task="Cube", swept="friction", bin=9, kg_bounds=False, kg_fixed=False, generic=GENERIC)
     assert res.sources["length"] == "default" and res.design.length == 0.10
     assert res.design.friction == pytest.approx(0.2 + 9.5 * (1.6 - 0.2) / 10)
     assert "generic" in res.bounds["friction"].upper_constraint
@@ -65,3 +65,23 @@ def test_overrides_are_reported_as_such():
 def test_unknown_task_names_the_allowed_ones():
     with pytest.raises(ValueError, match="cube.*egg.*gear"):
         resolve_design(task="banana", swept="length")
+
+
+def test_mechanism_fixed_alone_takes_the_graphs_values_and_the_generic_ranges():
+    rec = kg.recommend(kg.load_graph(), "cube")
+    res = resolve_design(task="Cube", swept="force", bin=9, kg_bounds=False, kg_fixed=True, generic=GENERIC)
+    assert res.design.length == rec.length and res.design.stroke == rec.stroke  # the graph's values ...
+    assert res.sources["length"] == "graph"
+    assert res.design.force == pytest.approx(0.5 + 9.5 * (100.0 - 0.5) / 10)  # ... the bin over the generic range
+    assert "generic" in res.bounds["force"].upper_constraint
+
+
+def test_mechanism_bounds_alone_takes_the_graphs_range_around_the_generic_values():
+    res = resolve_design(task="Cube", swept="force", bin=0, kg_bounds=True, kg_fixed=False, generic=GENERIC)
+    assert res.sources["length"] == "default" and res.design.length == 0.10 and res.design.friction == 0.8
+    b = res.bounds["force"]
+    assert "generic" not in b.lower_constraint and "kgad:" in b.lower_constraint  # the graph's rule ...
+    # ... given the generic friction: the force law needs F >= m (g + a) s / mu
+    full = resolve_design(task="Cube", swept="force", bin=0)
+    assert b.lower != pytest.approx(full.bounds["force"].lower)
+    assert res.design.force == pytest.approx(b.lower + 0.05 * (b.upper - b.lower))

@@ -83,3 +83,20 @@ def test_a_graph_profile_may_not_change_the_tasks_events():
     assert reward.alignment_bonus == 2.0 and th.safety_distance == 0.01
     with pytest.raises(GraphError, match="place_tolerance"):
         graph_reward(RewardConfig(), TaskThresholds(), {"place_tolerance": 0.05})
+
+
+@pytest.mark.parametrize(("prior", "reward", "train_source"), [("on", "false", "config"), ("off", "true", "graph")])
+def test_mechanism_reward_alone_switches_the_training_reward_never_the_evaluation(prior, reward, train_source):
+    cfg = cfg_for("task=gear", f"kg_prior={prior}", f"kg_prior.reward={reward}", *GEAR)
+    res = resolve_cell(cfg)
+    train, score = reward_setup(cfg, res, TRAIN), reward_setup(cfg, res, EVAL)
+    assert train.source == train_source and score.source == "config"
+    graph_shaped = train.source == "graph"
+    from kgad import kg
+
+    profile = kg.reward_weights(kg.load_graph(), "Gear")["alignment_bonus"]  # the graph's gear profile
+    configured = cfg.reward.alignment_bonus
+    assert profile != configured
+    assert train.reward.alignment_bonus == (profile if graph_shaped else configured)
+    assert score.reward.alignment_bonus == configured
+    assert (train.reward == score.reward) == (not graph_shaped)

@@ -3,5 +3,7 @@ defaults:
   - /schema/kg_prior@_here_
 
 name: "off"
-enabled: false
+bounds: false     # the swept parameter's range from the graph's rules
+fixed: false      # the other parameters from the graph's recommendation
+reward: false     # the graph's reward profile shapes the training reward
 graph: null

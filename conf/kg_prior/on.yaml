@@ -3,5 +3,7 @@ defaults:
   - /schema/kg_prior@_here_
 
 name: "on"
-enabled: true
+bounds: true     # the swept parameter's range from the graph's rules
+fixed: true      # the other parameters from the graph's recommendation
+reward: true     # the graph's reward profile shapes the training reward
 graph: null      # null: the shipped graph (kgad/kg/data); or a Turtle file / folder
