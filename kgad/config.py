@@ -131,8 +131,9 @@ class KGPriorConfig:
     """Whether the knowledge graph guides the cell (the paper's KGPPO vs PPO ablation)."""
 
     name: str = MISSING  #: "on" or "off" (tag `kg_prior`; a mechanism set alone keeps the option's name).
-    #: mechanism `bounds`: the swept parameter's feasible range from the graph's rules (else the
-    #: generic range of conf `generic`).
+    #: mechanism `bounds`: every parameter's feasible range from the graph's rules, given the
+    #: others (the swept one's bins lie in it, the others are checked against it); else the
+    #: generic ranges of conf `generic`.
     bounds: bool = MISSING
     #: mechanism `fixed`: the other parameters from the graph's recommendation (else the generic defaults).
     fixed: bool = MISSING

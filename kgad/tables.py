@@ -1,8 +1,8 @@
 """Tables built from the logged runs: ``python -m kgad.tables [--experiment E] [--readme README.md]``.
 
 Every number comes from the MLflow store: the FINISHED runs of an experiment, grouped by the cell's
-tags (task, algo, kg_prior, budget, swept parameter), one row per group with the mean and standard
-deviation over its seeds. Runs that did not finish (FAILED, KILLED, still RUNNING) are counted
+tags (task, algo, kg_prior, knowledge mechanisms, budget, swept parameter and value), one row per
+group with the mean and the sample standard deviation over its seeds. Runs that did not finish (FAILED, KILLED, still RUNNING) are counted
 beside, never averaged in. ``--readme`` rewrites the README between the experiment's markers
 (:func:`markers`). The last stdout line is JSON.
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 #: The tags that make a row: cells that differ only in their seed are replicates.
-GROUP_TAGS: tuple[str, ...] = ("task", "algo", "kg_prior", "budget", "parameter")
+GROUP_TAGS: tuple[str, ...] = ("task", "algo", "kg_prior", "mechanisms", "budget", "parameter", "value")
 #: The metrics of a row (mean and standard deviation over its seeds), with their column titles.
 COLUMNS: dict[str, str] = {
     "eval/success_rate": "success",
@@ -84,20 +84,20 @@ def rows(uri: str, experiment: str) -> list[Row]:
         values = {m: [r.data.metrics[m] for r in done if m in r.data.metrics] for m in COLUMNS}
         out.append(Row(
             group=dict(zip(GROUP_TAGS, key, strict=True)),
-            seeds=sorted(r.data.tags.get("seed", "?") for r in done),
+            seeds=sorted((r.data.tags.get("seed", "?") for r in done), key=lambda x: (len(x), x)),
             mean={m: float(np.mean(v)) for m, v in values.items() if v},
-            std={m: float(np.std(v)) for m, v in values.items() if v},
+            std={m: float(np.std(v, ddof=1)) if len(v) > 1 else 0.0 for m, v in values.items() if v},
             unfinished=unfinished,
         ))
     return out
 
 
 def markdown(table: list[Row]) -> str:
-    """The rows as a Markdown table: mean ± standard deviation over the seeds."""
+    """The rows as a Markdown table: mean ± sample standard deviation over the seeds."""
     head = [*GROUP_TAGS, "seeds", *COLUMNS.values(), "not finished"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in table:
-        cells = [r.group[t] for t in GROUP_TAGS] + [",".join(r.seeds) or "-"]
+        cells = [r.group[t] or "-" for t in GROUP_TAGS] + [",".join(r.seeds) or "-"]  # "-": a tag the runs lack
         for m in COLUMNS:
             if m not in r.mean:
                 cells.append("-")

@@ -70,3 +70,17 @@ def test_two_collection_workers_learn_with_the_weights_they_are_sent(name):
 def test_an_unknown_learner_is_refused_naming_the_allowed():
     with pytest.raises(ValueError, match="ppo, sac, td3, ddpg"):
         train(PointMass, {"name": "a2c"}, total_frames=8, frames_per_batch=8, seed=0)
+
+
+@pytest.mark.parametrize("name", ["ppo", "sac"])
+def test_the_same_seed_replays_the_same_training(name):
+    overrides, _, batch = SETUPS[name]
+    algo = {"name": name, **overrides} | ({"init_random_frames": batch // 2} if name != "ppo" else {})
+
+    def run(seed: int):
+        return train(PointMass, algo, total_frames=2 * batch, frames_per_batch=batch, seed=seed,
+                     progress=False).curves["train/step_reward"]
+
+    first = run(3)
+    assert run(3) == first
+    assert run(4) != first

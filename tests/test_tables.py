@@ -12,7 +12,8 @@ from kgad.tables import main, markdown, markers, rows, write_between
 
 def log(client: MlflowClient, exp: str, algo: str, seed: int, success: float, status: str = "FINISHED") -> None:
     run = client.create_run(exp, tags={"task": "cube", "algo": algo, "kg_prior": "on", "budget": "paper",
-                                       "parameter": "force", "seed": str(seed)})
+                                       "parameter": "force", "seed": str(seed),
+                                       "mechanisms": "bounds,fixed,reward", "value": "45"})
     client.log_metric(run.info.run_id, "eval/success_rate", success)
     client.log_metric(run.info.run_id, "time/cell_s", 100.0 * seed)
     client.set_terminated(run.info.run_id, status)
@@ -35,12 +36,13 @@ def test_rows_average_finished_replicates_and_count_the_rest(store):
     table = {r.group["algo"]: r for r in rows(store, "learners_cube")}
     assert table["ppo"].seeds == ["1", "2"]
     assert table["ppo"].mean["eval/success_rate"] == pytest.approx(0.4)
-    assert table["ppo"].std["eval/success_rate"] == pytest.approx(0.2)
+    assert table["ppo"].std["eval/success_rate"] == pytest.approx(0.2 * 2**0.5)  # the sample std of 0.2, 0.6
     assert table["ppo"].mean["time/cell_s"] == pytest.approx(150.0)
     assert table["ppo"].unfinished == {"KILLED": 1}
     assert table["sac"].mean["eval/success_rate"] == 0.0 and table["sac"].unfinished == {}
     text = markdown(list(table.values()))
-    assert "| cube | ppo | on | paper | force | 1,2 | 40.0% ± 20.0% |" in text and "1 KILLED" in text
+    assert "| cube | ppo | on | bounds,fixed,reward | paper | force | 45 | 1,2 | 40.0% ± 28.3% |" in text
+    assert "1 KILLED" in text
 
 
 def test_the_readme_is_rewritten_between_the_markers_only(store, tmp_path, capsys):

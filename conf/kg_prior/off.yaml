@@ -3,7 +3,7 @@ defaults:
   - /schema/kg_prior@_here_
 
 name: "off"
-bounds: false     # the swept parameter's range from the graph's rules
+bounds: false     # every parameter's feasible range from the graph's rules (the swept one's bins; the others checked)
 fixed: false      # the other parameters from the graph's recommendation
 reward: false     # the graph's reward profile shapes the training reward
 graph: null

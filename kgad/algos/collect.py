@@ -21,7 +21,8 @@ into the TensorDict): :class:`PhysicsClock` turns it into seconds per batch. The
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import gymnasium as gym
@@ -119,9 +120,10 @@ def make_collector(
     env: EnvBase | None = None,
 ) -> Collector | MultiSyncCollector:
     """A collector of ``total_frames`` in batches of ``frames_per_batch``, in this process or in
-    ``workers`` processes (their envs seeded ``seed, seed + 1, ...``); every worker runs one torch
-    thread. ``env``, one env the caller already built from ``env_factory``, is stepped by a
-    one-worker collector and closed otherwise."""
+    ``workers`` processes, its envs seeded from ``seed`` (TorchRL's seed chain: each worker's env
+    from the one before) and reset after seeding, so the same seed replays the same frames; every
+    worker runs one torch thread, this process keeps its own. ``env``, one env the caller already
+    built from ``env_factory``, is stepped by a one-worker collector and closed otherwise."""
     if workers < 1:
         raise ValueError(f"budget.train_workers={workers!r} is not allowed: it must be >= 1")
     if frames_per_batch % workers:
@@ -138,10 +140,20 @@ def make_collector(
     else:
         if env is not None:
             env.close()
-        collector = MultiSyncCollector([env_factory] * workers, policy, cat_results="stack", num_threads=1,
-                                       num_sub_threads=1, **common)
+        collector = MultiSyncCollector([env_factory] * workers, policy, cat_results="stack",
+                                       num_threads=torch.get_num_threads(), num_sub_threads=1, **common)
     collector.set_seed(seed)
+    collector.reset()  # the collector reset its env when it was built, before the seed: start over
     return collector
+
+
+@contextmanager
+def running(collector: Collector | MultiSyncCollector) -> Iterator[None]:
+    """Shut the collector (and its worker processes) down when the block ends, also on an error."""
+    try:
+        yield
+    finally:
+        collector.shutdown()
 
 
 class PhysicsClock:

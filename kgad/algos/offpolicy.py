@@ -28,7 +28,7 @@ from torchrl.data import LazyTensorStorage, RandomSampler, ReplayBuffer
 from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
-from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, make_collector
+from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, make_collector, running
 from kgad.algos.ppo import TrainResult, build_actor, tanh_sampler, training_env
 from kgad.config import OffPolicyConfig
 
@@ -110,48 +110,48 @@ def train_offpolicy(
 
     result, clock = TrainResult(actor=actor), PhysicsClock()  # type: ignore[arg-type]
     tic = time.perf_counter()
-    for data in collector:
-        collected = time.perf_counter()
-        result.collect_time += collected - tic
-        result.record_batch(data, clock)
-        buffer.extend(data.reshape(-1))
+    with running(collector):  # the workers stop whatever happens
+        for data in collector:
+            collected = time.perf_counter()
+            result.collect_time += collected - tic
+            result.record_batch(data, clock)
+            buffer.extend(data.reshape(-1))
 
-        # --- updates: utd_ratio gradient steps per collected frame, once the buffer can fill a batch
-        stats: dict[str, float] = {}
-        if len(buffer) >= max(cfg.batch_size, cfg.init_random_frames):
-            for _ in range(max(1, round(cfg.utd_ratio * data.numel()))):
-                losses = loss(buffer.sample())
-                # each loss reaches only its own parameters (the actor's sees detached critics, the
-                # critic's target is computed without gradients), so one backward serves all three
-                total = losses[critic_key] + losses["loss_actor"]
-                if alpha_optim is not None:
-                    total = total + losses["loss_alpha"]
-                for optim in (critic_optim, actor_optim, alpha_optim):
-                    if optim is not None:
-                        optim.zero_grad()
-                total.backward()
-                critic_optim.step()
-                result.gradient_steps += 1
-                if cfg.name != "td3" or result.gradient_steps % cfg.policy_delay == 0:  # TD3 delays the actor
-                    actor_optim.step()
-                if alpha_optim is not None:
-                    alpha_optim.step()
-                    stats["alpha"] = float(loss.log_alpha.exp().item())
-                stats["loss_actor"] = losses["loss_actor"].item()
-                stats["loss_critic"] = losses[critic_key].item()
-                target.step()
-        result.record_stats(stats)
-        collector.update_policy_weights_()
+            # --- updates: utd_ratio gradient steps per collected frame, once the buffer can fill a batch
+            stats: dict[str, float] = {}
+            if len(buffer) >= max(cfg.batch_size, cfg.init_random_frames):
+                for _ in range(max(1, round(cfg.utd_ratio * data.numel()))):
+                    losses = loss(buffer.sample())
+                    # each loss reaches only its own parameters (the actor's sees detached critics, the
+                    # critic's target is computed without gradients), so one backward serves all three
+                    total = losses[critic_key] + losses["loss_actor"]
+                    if alpha_optim is not None:
+                        total = total + losses["loss_alpha"]
+                    for optim in (critic_optim, actor_optim, alpha_optim):
+                        if optim is not None:
+                            optim.zero_grad()
+                    total.backward()
+                    critic_optim.step()
+                    result.gradient_steps += 1
+                    if cfg.name != "td3" or result.gradient_steps % cfg.policy_delay == 0:  # TD3 delays the actor
+                        actor_optim.step()
+                    if alpha_optim is not None:
+                        alpha_optim.step()
+                        stats["alpha"] = float(loss.log_alpha.exp().item())
+                    stats["loss_actor"] = losses["loss_actor"].item()
+                    stats["loss_critic"] = losses[critic_key].item()
+                    target.step()
+            result.record_stats(stats)
+            collector.update_policy_weights_()
 
-        done = time.perf_counter()
-        result.learn_time += done - collected
-        if on_batch is not None:  # e.g. an evaluation every N frames; not counted as learning
-            on_batch(result)
-        tic = time.perf_counter()
-        if progress:
-            result.show_progress(cfg.name, total_frames, tic - start)
+            done = time.perf_counter()
+            result.learn_time += done - collected
+            if on_batch is not None:  # e.g. an evaluation every N frames; not counted as learning
+                on_batch(result)
+            tic = time.perf_counter()
+            if progress:
+                result.show_progress(cfg.name, total_frames, tic - start)
     if progress:
         print(file=sys.stderr)
-    collector.shutdown()
     result.wall_time = time.perf_counter() - start
     return result

@@ -26,6 +26,7 @@ from kgad.algos.collect import (
     TorchRLEnv,
     collection_policy,
     make_collector,
+    running,
 )
 from kgad.config import PPOConfig
 
@@ -152,45 +153,45 @@ def train_ppo(
     result, clock = TrainResult(actor=actor), PhysicsClock()
     tic = time.perf_counter()
     n_minibatches = max(1, frames_per_batch // cfg.minibatch_size)
-    for data in collector:
-        collected = time.perf_counter()
-        result.collect_time += collected - tic
-        result.record_batch(data, clock)
+    with running(collector):  # the workers stop whatever happens
+        for data in collector:
+            collected = time.perf_counter()
+            result.collect_time += collected - tic
+            result.record_batch(data, clock)
 
-        # --- PPO update: the behaviour policy's log-probabilities of the collected actions (one
-        # batched call), advantages recomputed each epoch, minibatches without replacement
-        stats: dict[str, float] = {}
-        with torch.no_grad():
-            data[log_prob_key] = actor.get_dist(data).log_prob(data["action"])
-        for _ in range(cfg.num_epochs):
+            # --- PPO update: the behaviour policy's log-probabilities of the collected actions (one
+            # batched call), advantages recomputed each epoch, minibatches without replacement
+            stats: dict[str, float] = {}
             with torch.no_grad():
-                advantage(data)
-            buffer.extend(data.reshape(-1))
-            for _ in range(n_minibatches):
-                batch = buffer.sample()
-                losses = loss_module(batch)
-                loss = losses["loss_objective"] + losses["loss_critic"] + losses.get("loss_entropy", 0.0)
-                optim.zero_grad()
-                loss.backward()
-                nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
-                optim.step()
-                result.gradient_steps += 1
-                for key in ("loss_objective", "loss_critic", "loss_entropy"):
-                    if key in losses.keys():
-                        stats[key] = losses[key].item()
-        result.record_stats(stats)
-        collector.update_policy_weights_()
+                data[log_prob_key] = actor.get_dist(data).log_prob(data["action"])
+            for _ in range(cfg.num_epochs):
+                with torch.no_grad():
+                    advantage(data)
+                buffer.extend(data.reshape(-1))
+                for _ in range(n_minibatches):
+                    batch = buffer.sample()
+                    losses = loss_module(batch)
+                    loss = losses["loss_objective"] + losses["loss_critic"] + losses.get("loss_entropy", 0.0)
+                    optim.zero_grad()
+                    loss.backward()
+                    nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
+                    optim.step()
+                    result.gradient_steps += 1
+                    for key in ("loss_objective", "loss_critic", "loss_entropy"):
+                        if key in losses.keys():
+                            stats[key] = losses[key].item()
+            result.record_stats(stats)
+            collector.update_policy_weights_()
 
-        done = time.perf_counter()
-        result.learn_time += done - collected
-        if on_batch is not None:  # e.g. an evaluation every N frames; not counted as learning
-            on_batch(result)
-        tic = time.perf_counter()
-        if progress:
-            result.show_progress("ppo", total_frames, tic - start)
+            done = time.perf_counter()
+            result.learn_time += done - collected
+            if on_batch is not None:  # e.g. an evaluation every N frames; not counted as learning
+                on_batch(result)
+            tic = time.perf_counter()
+            if progress:
+                result.show_progress("ppo", total_frames, tic - start)
     if progress:
         print(file=sys.stderr)
-    collector.shutdown()
     result.wall_time = time.perf_counter() - start
     return result
 

@@ -13,9 +13,9 @@ graph). Where the answer is data, the last line of stdout is one JSON object; lo
   show [--out DIR]         the graph as a PNG and an interactive HTML page (experience highlighted)
   export [--format cypher|neosemantics] [--out FILE]   for Neo4j users
   update --from-mlflow EXPERIMENT [--tracking-uri URI] [--min-frames N] [--min-values K]
-                           write the optima of the experiment's sound sweeps back (>= K values
-                           compared, every run FINISHED with >= N frames trained; default 3
-                           and 40960); the refused sweeps are listed with their reason
+                           write the optima of the experiment's sound sweeps back: only FINISHED
+                           runs that trained >= N frames count, and a sweep needs >= K values
+                           of them (defaults 40960 and 3); what is left out is listed with why
 
 Exit status: 0 done, 1 the graph is malformed or the question has no answer, 2 a bad command line.
 """

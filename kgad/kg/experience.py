@@ -422,6 +422,9 @@ def recorded(
 ) -> dict[str, tuple[URIRef, float, float]]:
     """Per parameter, the most recent experience for ``task``: (node, optimal value, reward mean),
     among the nodes of ``algorithm`` (None: any) whose runs trained at least ``min_frames``.
+    The sweep's kg_prior and mechanisms do not filter: an optimum is the physics' answer under the
+    one evaluation yardstick, whichever arm found it. Nodes without ``kgad:budgetFrames`` (none
+    is shipped) fail the graph's shapes.
 
     Ties in date go to the higher reward.
     """
