@@ -51,3 +51,22 @@ def test_the_torchrl_env_reads_physics_time_and_success_from_info():
     assert td["next", "success"].dtype == torch.bool
     # success is only possible at an episode's last step (the point mass reports it then)
     assert not td["next", "success"][~td["next", "done"].squeeze(-1)].any()
+
+
+class TimedPointMass(PointMass):
+    """The point mass with a physics clock that advances 0.5 s per step."""
+
+    physics_time = 0.0
+
+    def step(self, action):
+        self.physics_time += 0.5
+        return super().step(action)
+
+
+def test_the_training_env_reports_the_envs_physics_clock_without_changing_its_info():
+    env = TorchRLEnv(TimedPointMass)()
+    td = env.rollout(4, break_when_any_done=False)
+    assert td["next", PHYSICS_KEY].tolist() == [0.5, 1.0, 1.5, 2.0]
+    assert PhysicsClock().batch(td) == pytest.approx(2.0)
+    _, info = TimedPointMass().reset(seed=0)
+    assert PHYSICS_KEY not in info  # the env's own info stays free of wall-clock readings

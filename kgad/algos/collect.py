@@ -13,9 +13,9 @@ a single module call per step (no distribution object, no log-probability): :cla
 tanh-Gaussian actor (PPO, SAC), :class:`NoisyAction` for a deterministic one (TD3, DDPG). PPO
 computes the log-probabilities of the collected actions once per batch with its actor.
 
-The physics time of the collected frames comes from the workers' environments, through the
-training env's ``info["physics_time"]`` (the env's cumulative seconds inside stepSimulation, read
-into the TensorDict): :class:`PhysicsClock` turns it into seconds per batch. The training env's
+The physics time of the collected frames comes from the workers' environments: the training env's
+cumulative seconds inside stepSimulation, added to its info by :class:`PhysicsInfo` and read into
+the TensorDict: :class:`PhysicsClock` turns it into seconds per batch. The training env's
 ``info["success"]`` is read too (episode success rates while training).
 """
 
@@ -57,16 +57,33 @@ class InfoReader(BaseInfoDictReader):
         return self._spec
 
 
+class PhysicsInfo(gym.Wrapper):
+    """Adds the env's cumulative physics seconds (``env.unwrapped.physics_time``, 0 if it has none)
+    to every step's and reset's info as ``physics_time``. Only the training path adds it: a
+    wall-clock reading in the env's own info would make equal seeds give unequal infos."""
+
+    def reset(self, **kwargs: Any):
+        obs, info = self.env.reset(**kwargs)
+        return obs, {**info, PHYSICS_KEY: self._clock()}
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, {**info, PHYSICS_KEY: self._clock()}
+
+    def _clock(self) -> float:
+        return float(getattr(self.env.unwrapped, "physics_time", 0.0))
+
+
 class TorchRLEnv:
     """A picklable factory of the TorchRL view of ``make_env()`` (workers build their own): a
-    GymWrapper reading ``info["physics_time"]`` and ``info["success"]``, with episode returns
-    summed (``episode_reward``)."""
+    GymWrapper of :class:`PhysicsInfo` reading ``info["physics_time"]`` and ``info["success"]``,
+    with episode returns summed (``episode_reward``)."""
 
     def __init__(self, make_env: Callable[[], gym.Env]) -> None:
         self.make_env = make_env
 
     def __call__(self) -> TransformedEnv:
-        env = GymWrapper(self.make_env(), device="cpu")
+        env = GymWrapper(PhysicsInfo(self.make_env()), device="cpu")
         env.set_info_dict_reader(InfoReader())
         return TransformedEnv(env, RewardSum())
 

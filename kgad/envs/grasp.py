@@ -60,9 +60,7 @@ after ``max_episode_steps``. ``info["success"]`` is placed *and* the
 
 ``info`` (every value a plain float, int or bool, plus ``phase`` and ``reward_terms``): success,
 lifted, moved, placed, grasped, aligned, dropped, damage (alias damaged), feasible,
-contact_at_reset (always False: a reset with contact raises), physics_time (this env's
-cumulative seconds inside stepSimulation, never reset: the learners' collectors read it from
-their worker processes), object_height, grip_force (total
+contact_at_reset (always False: a reset with contact raises), object_height, grip_force (total
 normal force of both jaws now), peak_force (episode maximum of the total contact force of the
 gripper, palm included, on the object), peak_pressure (Hertz peak pressure of the stronger jaw,
 episode maximum; 0 without a contact model), tip_deflection (the fingers' mean beam deflection
@@ -333,7 +331,6 @@ class GraspEnv(gym.Env):
             "damaged": bool(st.damaged),
             "feasible": bool(self.feasible),
             "contact_at_reset": False,
-            "physics_time": self.sim.physics_time,
             "object_height": float(obs[9]) - self.object.rest_z,
             "grip_force": float(fl + fr),
             "peak_force": float(st.peak_force),

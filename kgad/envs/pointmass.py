@@ -17,8 +17,8 @@ TOLERANCE = 0.1
 class PointMass(gym.Env):
     """x in [-1, 1], moved by the action: x += 0.1 a, a in [-1, 1]. Reward -|x| per step, 20 steps
     from x ~ U(-1, 1). The optimum drives x to 0 (within 10 steps from anywhere) and holds it: the
-    final |x| is 0, against ~0.5 for a random policy. Its info carries the keys every training env
-    reports (``physics_time``: none here, ``success``: the final |x| within :data:`TOLERANCE`)."""
+    final |x| is 0, against ~0.5 for a random policy. Its ``info["success"]``: the episode ended
+    with |x| within :data:`TOLERANCE`."""
 
     observation_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
     action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -37,4 +37,4 @@ class PointMass(gym.Env):
         return np.array([self.x], dtype=np.float32)
 
     def _info(self) -> dict[str, Any]:
-        return {"physics_time": 0.0, "success": self.t >= STEPS and abs(self.x) < TOLERANCE}
+        return {"success": self.t >= STEPS and abs(self.x) < TOLERANCE}
