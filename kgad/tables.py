@@ -92,12 +92,20 @@ def rows(uri: str, experiment: str) -> list[Row]:
     return out
 
 
+def _tag(text: str) -> str:
+    """A tag as a cell: a number to 4 significant digits, "-" for a tag the runs lack."""
+    try:
+        return f"{float(text):.4g}"
+    except ValueError:
+        return text or "-"
+
+
 def markdown(table: list[Row]) -> str:
     """The rows as a Markdown table: mean ± sample standard deviation over the seeds."""
     head = [*GROUP_TAGS, "seeds", *COLUMNS.values(), "not finished"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in table:
-        cells = [r.group[t] or "-" for t in GROUP_TAGS] + [",".join(r.seeds) or "-"]  # "-": a tag the runs lack
+        cells = [_tag(r.group[t]) for t in GROUP_TAGS] + [",".join(r.seeds) or "-"]
         for m in COLUMNS:
             if m not in r.mean:
                 cells.append("-")
