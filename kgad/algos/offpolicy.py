@@ -141,16 +141,8 @@ def train_offpolicy(
                     stats["loss_actor"] = losses["loss_actor"].item()
                     stats["loss_critic"] = losses[critic_key].item()
                     target.step()
-            result.record_stats(stats)
             collector.update_policy_weights_()
-
-            done = time.perf_counter()
-            result.learn_time += done - collected
-            if on_batch is not None:  # e.g. an evaluation every N frames; not counted as learning
-                on_batch(result)
-            tic = time.perf_counter()
-            if progress:
-                result.show_progress(cfg.name, total_frames, tic - start)
+            tic = result.end_batch(stats, collected, on_batch, cfg.name if progress else None, total_frames, start)
     if progress:
         print(file=sys.stderr)
     result.wall_time = time.perf_counter() - start

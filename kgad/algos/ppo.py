@@ -64,6 +64,22 @@ class TrainResult:
         for key, value in stats.items():
             self.add(f"train/{key}", self.frames, value)
 
+    def end_batch(
+        self, stats: dict[str, float], collected: float, on_batch: Callable[[TrainResult], None] | None,
+        progress: str | None, total_frames: int, start: float,
+    ) -> float:
+        """Close a batch: its loss curves, the learning time since ``collected``, the ``on_batch``
+        hook (not counted as learning), a progress line labelled ``progress`` (None: quiet);
+        returns the time the next collection starts."""
+        self.record_stats(stats)
+        self.learn_time += time.perf_counter() - collected
+        if on_batch is not None:  # e.g. an evaluation every N frames
+            on_batch(self)
+        tic = time.perf_counter()
+        if progress is not None:
+            self.show_progress(progress, total_frames, tic - start)
+        return tic
+
     def show_progress(self, label: str, total_frames: int, elapsed: float) -> None:
         """One progress line on stderr, rewritten in place."""
         ret = self.curves.get("train/episode_return", [(0, float("nan"))])[-1][1]
@@ -180,16 +196,8 @@ def train_ppo(
                     for key in ("loss_objective", "loss_critic", "loss_entropy"):
                         if key in losses.keys():
                             stats[key] = losses[key].item()
-            result.record_stats(stats)
             collector.update_policy_weights_()
-
-            done = time.perf_counter()
-            result.learn_time += done - collected
-            if on_batch is not None:  # e.g. an evaluation every N frames; not counted as learning
-                on_batch(result)
-            tic = time.perf_counter()
-            if progress:
-                result.show_progress("ppo", total_frames, tic - start)
+            tic = result.end_batch(stats, collected, on_batch, "ppo" if progress else None, total_frames, start)
     if progress:
         print(file=sys.stderr)
     result.wall_time = time.perf_counter() - start
