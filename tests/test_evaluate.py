@@ -43,6 +43,18 @@ def test_the_mode_policy_is_the_actors_deterministic_action():
         assert np.all(np.abs(fast(obs)) <= 1.0)
 
 
+def test_a_deterministic_actor_acts_through_its_network_with_the_same_actions():
+    from kgad.algos.evaluate import NetAction
+    from kgad.algos.offpolicy import deterministic_actor
+
+    torch.manual_seed(2)
+    a = deterministic_actor(15, 5, [16, 16])
+    fast, slow = numpy_policy(a), as_numpy_policy(a)
+    assert isinstance(fast, NetAction)  # so it can run in evaluation workers
+    for obs in np.random.default_rng(1).normal(scale=3.0, size=(20, 15)).astype(np.float32):
+        assert np.array_equal(fast(obs), slow(obs))
+
+
 def test_a_policy_that_is_not_a_tanh_gaussian_keeps_the_tensordict_path():
     def zeros(td):
         td["action"] = torch.zeros(5)

@@ -66,11 +66,39 @@ class TanhMode:
             return m.numpy()
 
 
+class NetAction:
+    """The action of a deterministic actor (TD3, DDPG: a network from ``observation`` straight to
+    ``action``) as a plain, picklable ``obs -> action`` callable."""
+
+    def __init__(self, net: torch.nn.Module) -> None:
+        self.net = net
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return self.net(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+
+#: The plain callables :func:`numpy_policy` builds; evaluation workers can receive them.
+FAST_POLICIES = (TanhMode, NetAction)
+
+
 def numpy_policy(policy: Callable[[TensorDict], TensorDict]) -> Callable[[np.ndarray], np.ndarray]:
     """The cheapest ``obs -> action`` equal to the policy's deterministic action: :class:`TanhMode`
-    for a tanh-Gaussian actor, checked to give bitwise the same actions as the TensorDict path on
-    random observations, else :func:`as_numpy_policy`."""
+    for a tanh-Gaussian actor, :class:`NetAction` for a deterministic one, each checked to give
+    bitwise the same actions as the TensorDict path on random observations, else
+    :func:`as_numpy_policy`."""
     slow = as_numpy_policy(policy)
+    if (list(getattr(policy, "in_keys", [])) == ["observation"] and list(getattr(policy, "out_keys", [])) == ["action"]
+            and isinstance(getattr(policy, "module", None), torch.nn.Module)):
+        net = policy.module  # type: ignore[attr-defined]
+        try:
+            obs_dim = next(m for m in net.modules() if isinstance(m, torch.nn.Linear)).in_features
+            direct = NetAction(net)
+            probes = np.random.default_rng(0).normal(scale=3.0, size=(8, obs_dim)).astype(np.float32)
+            if all(np.array_equal(direct(o), slow(o)) for o in probes):
+                return direct
+        except (StopIteration, RuntimeError, TypeError):
+            pass
     try:
         head = policy.module[1]  # type: ignore[attr-defined,index]
         if not issubclass(head.distribution_class, TanhNormal):
@@ -222,7 +250,7 @@ def evaluate(
     reset = getattr(policy, "reset", None)
     act = numpy_policy(policy)
     parallel = (
-        workers > 1 and not callable(reset) and isinstance(act, TanhMode)
+        workers > 1 and not callable(reset) and isinstance(act, FAST_POLICIES)
         and len(seeds) >= workers * min_grasps_per_worker
     )
     if parallel:
