@@ -83,35 +83,36 @@ FAST_POLICIES = (TanhMode, NetAction)
 
 
 def numpy_policy(policy: Callable[[TensorDict], TensorDict]) -> Callable[[np.ndarray], np.ndarray]:
-    """The cheapest ``obs -> action`` equal to the policy's deterministic action: :class:`TanhMode`
-    for a tanh-Gaussian actor, :class:`NetAction` for a deterministic one, each checked to give
-    bitwise the same actions as the TensorDict path on random observations, else
-    :func:`as_numpy_policy`."""
+    """The cheapest ``obs -> action`` equal to the policy's deterministic action: :class:`NetAction`
+    for a deterministic actor (``observation -> action`` straight through its network),
+    :class:`TanhMode` for a tanh-Gaussian one, each used only if it gives bitwise the same actions
+    as the TensorDict path on random observations; else :func:`as_numpy_policy`."""
     slow = as_numpy_policy(policy)
-    if (list(getattr(policy, "in_keys", [])) == ["observation"] and list(getattr(policy, "out_keys", [])) == ["action"]
-            and isinstance(getattr(policy, "module", None), torch.nn.Module)):
-        net = policy.module  # type: ignore[attr-defined]
+    for candidate in (_net_action, _tanh_mode):
         try:
+            fast, net = candidate(policy)
             obs_dim = next(m for m in net.modules() if isinstance(m, torch.nn.Linear)).in_features
-            direct = NetAction(net)
             probes = np.random.default_rng(0).normal(scale=3.0, size=(8, obs_dim)).astype(np.float32)
-            if all(np.array_equal(direct(o), slow(o)) for o in probes):
-                return direct
-        except (StopIteration, RuntimeError, TypeError):
+            if all(np.array_equal(fast(o), slow(o)) for o in probes):
+                return fast
+        except (AttributeError, IndexError, KeyError, TypeError, StopIteration, RuntimeError, ValueError):
             pass
-    try:
-        head = policy.module[1]  # type: ignore[attr-defined,index]
-        if not issubclass(head.distribution_class, TanhNormal):
-            return slow
-        net = policy.module[0].module  # type: ignore[attr-defined,index]
-        obs_dim = next(m for m in net.modules() if isinstance(m, torch.nn.Linear)).in_features
-        fast = TanhMode(net, head.distribution_class, dict(head.distribution_kwargs))
-        probes = np.random.default_rng(0).normal(scale=3.0, size=(8, obs_dim)).astype(np.float32)
-        if all(np.array_equal(fast(o), slow(o)) for o in probes):
-            return fast
-    except (AttributeError, IndexError, KeyError, TypeError, StopIteration, RuntimeError):
-        pass
     return slow
+
+
+def _net_action(policy: object) -> tuple[NetAction, torch.nn.Module]:
+    if list(getattr(policy, "in_keys", [])) != ["observation"] or list(getattr(policy, "out_keys", [])) != ["action"]:
+        raise ValueError("not an observation -> action module")
+    net = policy.module  # type: ignore[attr-defined]
+    return NetAction(net), net
+
+
+def _tanh_mode(policy: object) -> tuple[TanhMode, torch.nn.Module]:
+    head = policy.module[1]  # type: ignore[attr-defined,index]
+    if not issubclass(head.distribution_class, TanhNormal):
+        raise ValueError("not a tanh-Gaussian actor")
+    net = policy.module[0].module  # type: ignore[attr-defined,index]
+    return TanhMode(net, head.distribution_class, dict(head.distribution_kwargs)), net
 
 
 #: Evaluation seeds start here, far from any training seed.
