@@ -24,8 +24,9 @@ from typing import Any
 
 from hydra import compose, initialize_config_dir
 
-from kgad.cell import make_env_factory, resolve_cell, run_cell
+from kgad.cell import grasp_env_factory, grasp_strategy_of, resolve_cell, run_cell
 from kgad.config import CONF_DIR, register_configs
+from kgad.design import GraspStrategy
 from kgad.envs.scripted import ScriptedGrasp
 
 #: env.step calls timed per arm in part 2.
@@ -44,12 +45,12 @@ def time_raw_substeps(make_env, substeps: int, seed: int = 0) -> float:
     return wall
 
 
-def time_env_step(make_env, steps: int = ENV_STEPS, seed: int = 0) -> dict[str, float]:
+def time_env_step(make_env, strategy: GraspStrategy, steps: int = ENV_STEPS, seed: int = 0) -> dict[str, float]:
     """Scripted-grasp ``env.step`` calls, against the stepSimulation calls inside them
     (``Sim.physics_time`` accumulates exactly those)."""
     env = make_env()
     base = env.unwrapped
-    policy = ScriptedGrasp.for_env(env)
+    policy = ScriptedGrasp.for_env(env, strategy)
     obs, _ = env.reset(seed=seed)
     policy.reset()
     clock = time.perf_counter
@@ -66,7 +67,7 @@ def time_env_step(make_env, steps: int = ENV_STEPS, seed: int = 0) -> dict[str, 
         if terminated or truncated:
             episodes += 1
             obs, _ = env.reset()
-            policy = ScriptedGrasp.for_env(env)
+            policy = ScriptedGrasp.for_env(env, strategy)
     env.close()
     return {
         "env_step_ms": 1000 * wall / steps,
@@ -94,7 +95,7 @@ def main(argv: list[str]) -> dict[str, Any]:
         task = cfg.task.name
         if not env_only:
             out = run_cell(cfg)
-            make_env = make_env_factory(cfg, out.resolution)
+            make_env = grasp_env_factory(cfg, out.resolution)
             probe = make_env()
             substeps = int(probe.unwrapped.sim.substeps)  # type: ignore[attr-defined]
             probe.close()
@@ -120,7 +121,7 @@ def main(argv: list[str]) -> dict[str, Any]:
         print(f"\nenv.step against the stepSimulation calls inside it ({task}, {ENV_STEPS} scripted-grasp steps):")
         for arm in ("kuka", "floating"):
             arm_cfg = _compose([*argv, f"sim.arm={arm}"], tmp)
-            t = time_env_step(make_env_factory(arm_cfg, resolve_cell(arm_cfg)))
+            t = time_env_step(grasp_env_factory(arm_cfg, resolve_cell(arm_cfg)), grasp_strategy_of(arm_cfg))
             report[arm] = t
             print(
                 f"  {arm:9s} env.step {t['env_step_ms']:6.3f} ms  physics {t['physics_ms']:6.3f} ms  "

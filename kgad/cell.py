@@ -18,9 +18,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from kgad import figures, kg, tracking
 from kgad.algos import EvalResult, TrainResult, evaluate, train
+from kgad.algos.evaluate import ZeroAction
 from kgad.config import MECHANISMS
-from kgad.design import Bound
+from kgad.design import Bound, GraspStrategy
 from kgad.envs import GraspEnv, RewardConfig
+from kgad.envs.grasp import ACTION_DIM
+from kgad.envs.residual import residual_env
 from kgad.envs.success import SuccessConfig
 from kgad.envs.task import DESIGN_CHECKS, TaskThresholds
 from kgad.kg.graph import graph_digest
@@ -74,9 +77,25 @@ def reward_setup(cfg: DictConfig, res: Resolution, purpose: str) -> RewardSetup:
     return RewardSetup("config", reward, thresholds, generic)
 
 
-def make_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> partial[GraspEnv]:
-    """A factory of the cell's environment, built from the resolved cell only, with the reward
-    for ``purpose`` (:func:`reward_setup`)."""
+def make_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> Callable[[], gym.Env]:
+    """A picklable factory of the cell's environment, built from the resolved cell only, with the
+    reward for ``purpose`` (:func:`reward_setup`); with the ``action_prior`` mechanism the
+    environment is driven by the graph's grasp strategy plus the policy's correction
+    (:mod:`kgad.envs.residual`), in training and evaluation alike."""
+    make_grasp_env = grasp_env_factory(cfg, res, purpose)
+    if not cfg.kg_prior.action_prior:
+        return make_grasp_env
+    return partial(residual_env, make_grasp_env, grasp_strategy_of(cfg), float(cfg.kg_prior.residual_scale))
+
+
+def grasp_strategy_of(cfg: DictConfig) -> GraspStrategy:
+    """The graph's grasp strategy for the cell's task (the base controller's, the probe's)."""
+    return kg.grasp_strategy(kg.load_graph(cfg.kg_prior.graph), cfg.task.object)
+
+
+def grasp_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> partial[GraspEnv]:
+    """A factory of the cell's bare :class:`GraspEnv` (no base controller), with the reward for
+    ``purpose``."""
     setup = reward_setup(cfg, res, purpose)
     return partial(
         GraspEnv,
@@ -141,6 +160,7 @@ class CellOutcome:
     run_id: str
     wall_time: float
     logging_time: float
+    base: EvalResult | None = None  #: the base controller alone (action_prior), on the same attempts
 
 
 def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
@@ -167,7 +187,7 @@ def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
 CURVE_METRICS: tuple[str, ...] = ("eval/success_rate", "eval/lift_rate", "eval/damage_rate", "eval/grasp_reward")
 
 
-def curve_evaluator(cfg: DictConfig, make_eval_env: Callable[[], GraspEnv]) -> Callable[[TrainResult], None] | None:
+def curve_evaluator(cfg: DictConfig, make_eval_env: Callable[[], gym.Env]) -> Callable[[TrainResult], None] | None:
     """The learners' ``on_batch`` hook that evaluates the policy every ``budget.eval_every`` frames
     on ``budget.curve_grasps`` fresh attempts (the evaluation yardstick, its own seeds) and adds
     :data:`CURVE_METRICS` to the training curves at those frames; None if ``eval_every`` is 0. The
@@ -269,10 +289,21 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
             seed=cfg.seed,
             workers=cfg.budget.eval_workers,
         )
+        # the base controller alone on the same attempts: what the learner adds to the knowledge
+        base = evaluate(
+            make_eval_env,
+            ZeroAction(ACTION_DIM),
+            episodes=cfg.budget.eval_episodes,
+            grasps=cfg.budget.eval_grasps,
+            seed=cfg.seed,
+            workers=cfg.budget.eval_workers,
+        ) if cfg.kg_prior.action_prior else None
         wall = time.perf_counter() - start
         run.log_metrics(
             {
                 **result.metrics(),
+                **(base.metrics("base") if base is not None else {}),
+                **({"time/base_eval_s": base.wall_time} if base is not None else {}),
                 "time/train_s": trained.wall_time,
                 "time/physics_train_s": trained.physics_time,
                 "time/learn_s": trained.learn_time,
@@ -290,7 +321,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
             run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / "grasp.gif", cfg.seed))
         torch.save(trained.actor.state_dict(), run.artifact_dir / "policy.pt")
         run.log_file(run.artifact_dir / "policy.pt")
-        outcome = CellOutcome(res, trained, result, run.run_id, time.perf_counter() - start, run.logging_time)
+        outcome = CellOutcome(res, trained, result, run.run_id, time.perf_counter() - start, run.logging_time, base)
     print_summary(cfg, outcome)
     return outcome
 
@@ -319,6 +350,10 @@ def print_summary(cfg: DictConfig, out: CellOutcome) -> None:
         f"task {ev.task_reward:.3f} + design {ev.design_cost:.3f} + action {ev.action_cost:.3f}; "
         f"success rate {ev.success_rate:.2%}; lift rate {ev.lift_rate:.2%}; damage rate {ev.damage_rate:.2%}; "
         f"slip rate {ev.slip_rate:.2%}; mean peak force {ev.peak_force:.1f} N",
+        *([f"base controller alone (action_prior; the same attempts): avg reward {out.base.avg_reward:.3f}, "
+           f"success rate {out.base.success_rate:.2%}, lift rate {out.base.lift_rate:.2%}; the policy "
+           f"{'adds' if ev.avg_reward >= out.base.avg_reward else 'loses'} "
+           f"{ev.avg_reward - out.base.avg_reward:+.3f} reward"] if out.base is not None else []),
         f"wall time {out.wall_time:.1f} s: training {tr.wall_time:.1f} s ({tr.frames} frames = simulation "
         f"{tr.physics_time:.1f} s + learning {tr.learn_time:.1f} s + env/policy/TorchRL overhead {other:.1f} s), "
         f"evaluation {ev.wall_time:.1f} s ({ev.steps} steps on {ev.workers} process(es), simulation "

@@ -123,7 +123,7 @@ class DesignConfig:
 
 
 #: The knowledge mechanisms a cell can switch (``kg_prior.<name>``), in their tag order.
-MECHANISMS: tuple[str, ...] = ("bounds", "fixed", "reward")
+MECHANISMS: tuple[str, ...] = ("bounds", "fixed", "reward", "action_prior")
 
 
 @dataclass
@@ -140,6 +140,13 @@ class KGPriorConfig:
     #: mechanism `reward`: the graph's reward profile shapes the training reward (evaluation always
     #: uses the one yardstick).
     reward: bool = MISSING
+    #: mechanism `action_prior`: the graph's grasp strategy (kgad.kg.grasp_strategy) is a base
+    #: controller that the policy corrects (kgad.envs.residual), in training and evaluation.
+    action_prior: bool = MISSING
+    #: the policy's correction is this fraction of the full action, added to the base
+    #: controller's (in (0, 1]; below 1 the correction cannot reverse the grip command). Ours,
+    #: not the paper's: large enough to move the grasp by a few mm per step.
+    residual_scale: float = 0.3
     graph: str | None = None  #: a Turtle file or folder; null for the shipped graph.
     #: use the graph's recorded design experience (only that of the cell's algorithm whose runs
     #: trained at least the cell's frames); false: resolve as if none were recorded, so a rerun

@@ -47,7 +47,7 @@ def probe(overrides: list[str]) -> dict[str, Any]:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from kgad.cell import EVAL, make_env_factory, resolve_cell
+    from kgad.cell import EVAL, grasp_env_factory, grasp_strategy_of, resolve_cell
     from kgad.config import CONF_DIR, register_configs
     from kgad.envs.reward import DESIGN_TERMS, TASK_TERMS
     from kgad.envs.scripted import ScriptedGrasp
@@ -58,9 +58,9 @@ def probe(overrides: list[str]) -> dict[str, Any]:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=[f"budget.max_episode_steps={PROBE_STEPS}", *overrides])
     res = resolve_cell(cfg, strict=False)
-    env = make_env_factory(cfg, res, EVAL)()
+    env = grasp_env_factory(cfg, res, EVAL)()
     try:
-        policy = ScriptedGrasp.for_env(env)
+        policy = ScriptedGrasp.for_env(env, grasp_strategy_of(cfg))
         obs, info = env.reset(seed=int(cfg.seed))
         policy.reset()
         totals = dict.fromkeys(info["reward_terms"], 0.0)

@@ -319,10 +319,11 @@ def test_record_gif(tmp_path):
 
     from kgad.envs.media import record_gif
     from kgad.envs.scripted import ScriptedGrasp
+    from kgad.kg import grasp_strategy, load_graph
 
     env = make("gear", arm="floating", max_episode_steps=20)
     try:
-        info = record_gif(env, ScriptedGrasp.for_env(env), tmp_path / "ep.gif", seed=0)
+        info = record_gif(env, ScriptedGrasp.for_env(env, grasp_strategy(load_graph(), "Gear")), tmp_path / "ep.gif", seed=0)
     finally:
         env.close()
     frames = iio.imread(tmp_path / "ep.gif")

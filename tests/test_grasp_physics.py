@@ -30,6 +30,8 @@ DESIGNS = {
 MU = 0.5
 #: the shipped graph's gripper facts (finger compliance, closing speed) with the cube's pad
 FACTS = kg.gripper_facts(kg.load_graph(), "cube")
+#: the shipped graph's grasp strategy (the gripper's, the same for every task object)
+STRATEGY = kg.grasp_strategy(kg.load_graph(), "Cube")
 
 
 def cube_design(ratio: float) -> Design:
@@ -43,7 +45,7 @@ def episode(task: str, design: Design, arm: str = "kuka", seed: int = 3, steps: 
     env = GraspEnv(task=task, design=design, object_spec=spec, facts=FACTS, arm=arm, max_episode_steps=steps, **kw)
     try:
         obs, _ = env.reset(seed=seed)
-        policy = ScriptedGrasp.for_env(env, place=place)
+        policy = ScriptedGrasp.for_env(env, STRATEGY, place=place)
         heights, infos, motor, travel = [], [], [], []
         for _ in range(steps):
             obs, _, term, trunc, info = env.step(policy(obs))
@@ -71,7 +73,7 @@ def lifts(task: str, friction: float, force: float, arm: str) -> bool:
     )
     try:
         obs, _ = env.reset(seed=0)
-        policy = ScriptedGrasp.for_env(env, place=False)
+        policy = ScriptedGrasp.for_env(env, STRATEGY, place=False)
         info: dict = {}
         for _ in range(60):
             obs, _, term, trunc, info = env.step(policy(obs))
@@ -273,7 +275,7 @@ def test_holding_at_the_target_earns_nothing_placing_does():
                    max_episode_steps=200)
     try:
         obs, _ = env.reset(seed=3)
-        policy = ScriptedGrasp.for_env(env)
+        policy = ScriptedGrasp.for_env(env, STRATEGY)
         carried, info = 0.0, {}
         for _ in range(200):
             obs, r, term, trunc, info = env.step(policy(obs))

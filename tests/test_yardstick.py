@@ -10,7 +10,7 @@ from hydra.core.global_hydra import GlobalHydra
 from tensordict import TensorDict
 
 from kgad.algos import evaluate
-from kgad.cell import EVAL, TRAIN, make_env_factory, resolve_cell, reward_setup
+from kgad.cell import EVAL, TRAIN, grasp_env_factory, grasp_strategy_of, resolve_cell, reward_setup
 from kgad.config import CONF_DIR, register_configs
 from kgad.envs.scripted import ScriptedGrasp
 
@@ -28,9 +28,9 @@ def cfg_for(*overrides: str):
 class ScriptedPolicy:
     """The scripted grasp as a TensorDict policy, for the evaluation path that scores learners."""
 
-    def __init__(self, make_env) -> None:
+    def __init__(self, make_env, cfg) -> None:
         env = make_env()
-        self.scripted = ScriptedGrasp.for_env(env)
+        self.scripted = ScriptedGrasp.for_env(env, grasp_strategy_of(cfg))
         env.close()
 
     def reset(self) -> None:
@@ -46,8 +46,8 @@ def test_the_same_design_and_policy_score_the_same_under_kg_prior_on_and_off():
     for prior in ("on", "off"):
         cfg = cfg_for("task=gear", f"kg_prior={prior}", "sim.arm=floating", *GEAR)
         res = resolve_cell(cfg, strict=False)
-        make_eval = make_env_factory(cfg, res, EVAL)
-        result = evaluate(make_eval, ScriptedPolicy(make_eval), episodes=1, grasps=3, seed=0)
+        make_eval = grasp_env_factory(cfg, res, EVAL)
+        result = evaluate(make_eval, ScriptedPolicy(make_eval, cfg), episodes=1, grasps=3, seed=0)
         results[prior] = {k: v for k, v in result.metrics().items()}
         setups[prior] = (reward_setup(cfg, res, TRAIN), reward_setup(cfg, res, EVAL))
     assert results["on"] == results["off"]
@@ -63,8 +63,8 @@ def test_the_same_design_and_policy_score_the_same_under_kg_prior_on_and_off():
 def test_the_evaluation_reward_splits_into_task_design_and_action():
     cfg = cfg_for("task=cube", "sim.arm=floating", *PINNED)
     res = resolve_cell(cfg, strict=False)
-    make_eval = make_env_factory(cfg, res, EVAL)
-    r = evaluate(make_eval, ScriptedPolicy(make_eval), episodes=2, grasps=1, seed=1)
+    make_eval = grasp_env_factory(cfg, res, EVAL)
+    r = evaluate(make_eval, ScriptedPolicy(make_eval, cfg), episodes=2, grasps=1, seed=1)
     assert r.avg_reward == pytest.approx(r.task_reward + r.design_cost + r.action_cost)
     assert r.task_reward > 14  # every bonus of a clean grasp-carry-place
     assert r.damage_rate == 0 and r.slip_rate == 0 and r.lift_rate == 1

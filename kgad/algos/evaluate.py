@@ -78,15 +78,29 @@ class NetAction:
             return self.net(torch.as_tensor(obs, dtype=torch.float32)).numpy()
 
 
-#: The plain callables :func:`numpy_policy` builds; evaluation workers can receive them.
-FAST_POLICIES = (TanhMode, NetAction)
+class ZeroAction:
+    """The action 0 whatever the observation, as a plain, picklable ``obs -> action`` callable:
+    under the action_prior mechanism, the base controller alone."""
+
+    def __init__(self, act_dim: int) -> None:
+        self.act_dim = int(act_dim)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros(self.act_dim, dtype=np.float32)
+
+
+#: The plain callables :func:`numpy_policy` builds or passes through; evaluation workers can receive them.
+FAST_POLICIES = (TanhMode, NetAction, ZeroAction)
 
 
 def numpy_policy(policy: Callable[[TensorDict], TensorDict]) -> Callable[[np.ndarray], np.ndarray]:
     """The cheapest ``obs -> action`` equal to the policy's deterministic action: :class:`NetAction`
     for a deterministic actor (``observation -> action`` straight through its network),
     :class:`TanhMode` for a tanh-Gaussian one, each used only if it gives bitwise the same actions
-    as the TensorDict path on random observations; else :func:`as_numpy_policy`."""
+    as the TensorDict path on random observations; else :func:`as_numpy_policy`. A policy that is
+    already one of :data:`FAST_POLICIES` is returned as it is."""
+    if isinstance(policy, FAST_POLICIES):
+        return policy
     slow = as_numpy_policy(policy)
     for candidate in (_net_action, _tanh_mode):
         try:
@@ -160,21 +174,23 @@ class EvalResult:
     workers: int = 1  #: processes that ran the attempts
     grasps: int = 1  #: grasp attempts per evaluation episode
 
-    def metrics(self) -> dict[str, float]:
-        """The run contract's evaluation metrics."""
-        return {
-            "eval/avg_reward": self.avg_reward,
-            "eval/grasp_reward": self.avg_reward / max(1, self.grasps),
-            "eval/std_reward": self.std_reward,
-            "eval/task_reward": self.task_reward,
-            "eval/design_cost": self.design_cost,
-            "eval/action_cost": self.action_cost,
-            "eval/success_rate": self.success_rate,
-            "eval/lift_rate": self.lift_rate,
-            "eval/damage_rate": self.damage_rate,
-            "eval/slip_rate": self.slip_rate,
-            "eval/peak_force": self.peak_force,
+    def metrics(self, prefix: str = "eval") -> dict[str, float]:
+        """The run contract's evaluation metrics, ``<prefix>/<name>`` (``eval``: the policy's;
+        ``base``: the base controller's alone, under the action_prior mechanism)."""
+        values = {
+            "avg_reward": self.avg_reward,
+            "grasp_reward": self.avg_reward / max(1, self.grasps),
+            "std_reward": self.std_reward,
+            "task_reward": self.task_reward,
+            "design_cost": self.design_cost,
+            "action_cost": self.action_cost,
+            "success_rate": self.success_rate,
+            "lift_rate": self.lift_rate,
+            "damage_rate": self.damage_rate,
+            "slip_rate": self.slip_rate,
+            "peak_force": self.peak_force,
         }
+        return {f"{prefix}/{k}": v for k, v in values.items()}
 
 
 def run_attempts(

@@ -29,7 +29,7 @@ from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
 from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, make_collector, running
-from kgad.algos.ppo import TrainResult, build_actor, tanh_sampler, training_env
+from kgad.algos.ppo import TrainResult, build_actor, small_output, tanh_sampler, training_env
 from kgad.config import OffPolicyConfig
 
 #: The off-policy algorithms this module trains.
@@ -37,9 +37,11 @@ ALGORITHMS: tuple[str, ...] = ("sac", "td3", "ddpg")
 
 
 def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int]) -> TensorDictModule:
-    """``observation -> action`` in [-1, 1]: an MLP with a tanh output (TD3, DDPG)."""
+    """``observation -> action`` in [-1, 1]: an MLP with a tanh output (TD3, DDPG), starting near 0
+    (:func:`kgad.algos.ppo.small_output`)."""
     net = nn.Sequential(
-        MLP(in_features=obs_dim, out_features=act_dim, num_cells=list(hidden), activation_class=nn.ReLU), nn.Tanh()
+        small_output(MLP(in_features=obs_dim, out_features=act_dim, num_cells=list(hidden), activation_class=nn.ReLU)),
+        nn.Tanh(),
     )
     return TensorDictModule(net, in_keys=["observation"], out_keys=["action"])
 

@@ -103,10 +103,28 @@ def tanh_sampler(actor: ProbabilisticActor) -> TanhSample:
     return TanhSample(actor.module[0].module, list(probe.transforms))  # type: ignore[index]
 
 
+#: The actors' output layers start with their weights scaled by this and zero biases: the
+#: initial action is near zero (a correction of zero under the action_prior mechanism, where the
+#: policy starts as the base controller), as in common PPO practice (a 0.01-gain policy head).
+OUTPUT_INIT_SCALE = 0.01
+
+
+def small_output(mlp: nn.Module) -> nn.Module:
+    """``mlp`` with its last linear layer scaled by :data:`OUTPUT_INIT_SCALE` (biases zero)."""
+    last = [m for m in mlp.modules() if isinstance(m, nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.mul_(OUTPUT_INIT_SCALE)
+        last.bias.zero_()
+    return mlp
+
+
 def build_actor(obs_dim: int, act_dim: int, hidden: list[int], action_spec: object) -> ProbabilisticActor:
-    """A tanh-squashed Gaussian policy over the bounded actions [-1, 1]."""
+    """A tanh-squashed Gaussian policy over the bounded actions [-1, 1]; it starts with mean
+    action near 0 and a pre-tanh standard deviation near 1 (:func:`small_output`)."""
     net = nn.Sequential(
-        MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(hidden), activation_class=nn.Tanh),
+        small_output(
+            MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(hidden), activation_class=nn.Tanh)
+        ),
         NormalParamExtractor(),
     )
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])

@@ -1,5 +1,5 @@
 """The kgad knowledge graph: loading, object descriptions, parameter bounds, recommendations,
-the Hertz contact model and the task-specific reward fields."""
+the Hertz contact model, the task-specific reward fields and the grasp strategy."""
 
 from kgad.kg.graph import KGAD, GraphError, ShapeError, Violation, load_graph, validate
 from kgad.kg.reasoning import (
@@ -7,6 +7,7 @@ from kgad.kg.reasoning import (
     contact_model,
     design_bounds,
     feasible_bounds,
+    grasp_strategy,
     gripper_constants,
     gripper_facts,
     object_spec,
@@ -27,6 +28,7 @@ __all__ = [
     "contact_model",
     "design_bounds",
     "feasible_bounds",
+    "grasp_strategy",
     "gripper_constants",
     "gripper_facts",
     "load_graph",
