@@ -326,6 +326,20 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
     return outcome
 
 
+#: The success rate from which the summary calls a trained policy one that grasps.
+SUCCEEDS_AT = 0.8
+
+
+def verdict(ev: EvalResult, action_prior: bool) -> str:
+    """One line saying whether the trained policy does the task (success rate >= :data:`SUCCEEDS_AT`)."""
+    attempts = f"{round(ev.success_rate * ev.grasps * max(1, len(ev.episode_rewards)))} of " \
+               f"{ev.grasps * max(1, len(ev.episode_rewards))} evaluation attempts"
+    who = "the trained policy (base controller + learned correction)" if action_prior else "the trained policy"
+    if ev.success_rate >= SUCCEEDS_AT:
+        return f"result: {who} SUCCEEDS: grasp, lift, move and place in {attempts}"
+    return f"result: {who} does NOT do the task: it succeeds in {attempts} (below {SUCCEEDS_AT:.0%})"
+
+
 def print_summary(cfg: DictConfig, out: CellOutcome) -> None:
     """The short human summary of a cell, on stdout."""
     res, tr, ev = out.resolution, out.train, out.eval
@@ -358,6 +372,7 @@ def print_summary(cfg: DictConfig, out: CellOutcome) -> None:
         f"{tr.physics_time:.1f} s + learning {tr.learn_time:.1f} s + env/policy/TorchRL overhead {other:.1f} s), "
         f"evaluation {ev.wall_time:.1f} s ({ev.steps} steps on {ev.workers} process(es), simulation "
         f"{ev.physics_time:.1f} s summed over them), logging {out.logging_time:.1f} s",
+        verdict(ev, cfg.kg_prior.action_prior),
         f"MLflow run {out.run_id} in {cfg.tracking.uri} (experiment '{cfg.tracking.experiment}'); "
         f"open the UI with: make ui   (or: mlflow ui --backend-store-uri {cfg.tracking.uri})",
     ]
