@@ -100,3 +100,14 @@ def test_curve_points_fall_on_every_n_frames_before_the_end(compose_cfg, monkeyp
         hook(result)
     assert [f for f, _ in result.curves["eval/success_rate"]] == [8192, 16384, 24576, 32768]  # 40960: the final's
     assert calls == [20] * 4 and result.curves["eval/grasp_reward"][0] == (8192, -0.2)
+
+
+def test_importing_the_config_schemas_does_not_import_the_physics_engine_or_torch():
+    """kgad.config types every config group, the env's reward and task values included, without
+    pybullet or torch (a sweep's launcher, the config tests and the tables import it cheaply)."""
+    import subprocess
+    import sys
+
+    code = "import sys, kgad.config; print(sorted({'pybullet', 'torch'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -93,8 +93,9 @@ from kgad.envs.reward import (
 from kgad.envs.success import SuccessConfig
 from kgad.envs.task import Events, GraspTask, TaskThresholds
 from kgad.sim import frames
-from kgad.sim.bullet import TABLE_TOP, Sim, make_robot
+from kgad.sim.bullet import Sim, make_robot
 from kgad.sim.objects import wrap_angle
+from kgad.sim.scene import TABLE_TOP
 
 #: Fingertips above the object's top in the pre-grasp pose [m].
 PREGRASP_MARGIN = 0.03

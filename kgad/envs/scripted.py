@@ -24,8 +24,8 @@ from __future__ import annotations
 import numpy as np
 
 from kgad.design import GRASP_PHASES, GraspStrategy
-from kgad.sim.bullet import TABLE_TOP
 from kgad.sim.objects import yaw_error
+from kgad.sim.scene import TABLE_TOP
 
 
 def grasp_tip_height(object_height: float, finger_length: float, strategy: GraspStrategy) -> float:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,8 +26,11 @@ from kgad.design import ObjectSpec
 from kgad.envs.success import SuccessConfig
 from kgad.mechanics import hertz_peak_pressure
 from kgad.sim import frames
-from kgad.sim.bullet import TABLE_TOP, SceneObject, Sim, add_table, on_table
 from kgad.sim.objects import jaw_alignment, yaw_error
+from kgad.sim.scene import TABLE_TOP, on_table
+
+if TYPE_CHECKING:  # the physics engine loads only when a task builds its scene
+    from kgad.sim.bullet import Sim
 
 #: Nominal object position (x, y) on the table [m].
 NOMINAL_XY = (0.55, 0.0)
@@ -210,6 +214,8 @@ class GraspTask:
         self.move_distance = float(move_distance)
         self.yaw_range = float(yaw_range)
         self.approach_yaw_weight = float(approach_yaw_weight)
+        from kgad.sim.bullet import SceneObject, add_table
+
         self.table = add_table(sim)
         self.object = SceneObject(sim, spec)
         #: (period, phase) of the aligned relative yaws, see kgad.sim.objects.jaw_alignment

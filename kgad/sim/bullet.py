@@ -56,6 +56,7 @@ from kgad.design import Design, GripperFacts, ObjectSpec
 from kgad.mechanics import G, cantilever_stiffness, finger_stiffness
 from kgad.sim import frames
 from kgad.sim.objects import box_inertia, object_urdf, urdf_dir
+from kgad.sim.scene import TABLE_CENTER, TABLE_HALF_EXTENTS, TABLE_TOP, on_table
 
 
 @contextlib.contextmanager
@@ -84,11 +85,6 @@ from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
 #: Physics step [s].
 TIMESTEP = 1.0 / 240.0
-#: Height of the table top [m].
-TABLE_TOP = 0.0
-#: Table box: centre (x, y) and half extents (x, y, z) [m].
-TABLE_CENTER = (0.6, 0.0)
-TABLE_HALF_EXTENTS = (0.35, 0.4, 0.025)
 #: Table-object friction coefficient (the object's own coefficient is 1.0, see :class:`SceneObject`).
 TABLE_FRICTION = 0.5
 #: Friction of the object itself: PyBullet multiplies the two bodies' coefficients of a contact,
@@ -876,8 +872,3 @@ def add_table(sim: Sim, name: str = "table") -> int:
     )
     c.changeDynamics(uid, -1, lateralFriction=TABLE_FRICTION)
     return sim.add(name, uid)
-
-
-def on_table(x: float, y: float) -> bool:
-    """Whether (x, y) lies over the table top."""
-    return abs(x - TABLE_CENTER[0]) <= TABLE_HALF_EXTENTS[0] and abs(y - TABLE_CENTER[1]) <= TABLE_HALF_EXTENTS[1]
