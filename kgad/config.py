@@ -52,6 +52,9 @@ class PPOConfig:
     critic_coef: float = 0.5  #: value-loss coefficient.
     max_grad_norm: float = 0.5  #: gradient-norm clip.
     hidden_sizes: list[int] = field(default_factory=lambda: [64, 64])  #: MLP widths of actor and critic.
+    #: normalise the observations by their running mean and variance (kgad.algos.normalize;
+    #: SB3's VecNormalize); not in the paper.
+    obs_norm: bool = False
     #: intra-op torch threads while training (1: small networks are fastest on one thread, see
     #: kgad.algos.runtime.torch_threads; not a paper hyperparameter).
     torch_threads: int = 1

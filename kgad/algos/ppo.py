@@ -28,6 +28,7 @@ from kgad.algos.collect import (
     make_collector,
     running,
 )
+from kgad.algos.normalize import ObsNorm
 from kgad.config import PPOConfig
 
 
@@ -118,10 +119,14 @@ def small_output(mlp: nn.Module) -> nn.Module:
     return mlp
 
 
-def build_actor(obs_dim: int, act_dim: int, hidden: list[int], action_spec: object) -> ProbabilisticActor:
+def build_actor(
+    obs_dim: int, act_dim: int, hidden: list[int], action_spec: object, norm: ObsNorm | None = None
+) -> ProbabilisticActor:
     """A tanh-squashed Gaussian policy over the bounded actions [-1, 1]; it starts with mean
-    action near 0 and a pre-tanh standard deviation near 1 (:func:`small_output`)."""
+    action near 0 and a pre-tanh standard deviation near 1 (:func:`small_output`). ``norm``: an
+    observation normalisation applied first."""
     net = nn.Sequential(
+        *([norm] if norm is not None else []),
         small_output(
             MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(hidden), activation_class=nn.Tanh)
         ),
@@ -157,9 +162,13 @@ def train_ppo(
     obs_dim = env.observation_spec["observation"].shape[-1]
     act_dim = env.action_spec.shape[-1]
 
-    actor = build_actor(obs_dim, act_dim, list(cfg.hidden_sizes), env.action_spec)
+    norm = ObsNorm(obs_dim) if cfg.obs_norm else None  # one set of statistics for actor and critic
+    actor = build_actor(obs_dim, act_dim, list(cfg.hidden_sizes), env.action_spec, norm)
     critic = ValueOperator(
-        MLP(in_features=obs_dim, out_features=1, num_cells=list(cfg.hidden_sizes), activation_class=nn.Tanh),
+        nn.Sequential(
+            *([norm] if norm is not None else []),
+            MLP(in_features=obs_dim, out_features=1, num_cells=list(cfg.hidden_sizes), activation_class=nn.Tanh),
+        ),
         in_keys=["observation"],
     )
     with torch.no_grad():  # initialise lazy shapes
@@ -192,6 +201,8 @@ def train_ppo(
             collected = time.perf_counter()
             result.collect_time += collected - tic
             result.record_batch(data, clock)
+            if norm is not None:  # the batch's observations join the statistics, frozen until the next batch
+                norm.update(data["observation"])
 
             # --- PPO update: the behaviour policy's log-probabilities of the collected actions (one
             # batched call), advantages recomputed each epoch, minibatches without replacement
