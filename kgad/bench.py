@@ -25,7 +25,7 @@ from typing import Any
 from hydra import compose, initialize_config_dir
 
 from kgad.cell import grasp_env_factory, grasp_strategy_of, resolve_cell, run_cell
-from kgad.config import CONF_DIR, register_configs
+from kgad.config import CONF_DIR, Config, register_configs, typed
 from kgad.design import GraspStrategy
 from kgad.envs.scripted import ScriptedGrasp
 
@@ -77,12 +77,12 @@ def time_env_step(make_env, strategy: GraspStrategy, steps: int = ENV_STEPS, see
     }
 
 
-def _compose(argv: list[str], tmp: str):
+def _compose(argv: list[str], tmp: str) -> Config:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(
+        return typed(compose(
             config_name="config",
             overrides=["budget=quick", f"tracking.uri=sqlite:///{tmp}/bench.db", "tracking.experiment=bench", *argv],
-        )
+        ))
 
 
 def main(argv: list[str]) -> dict[str, Any]:

@@ -19,6 +19,7 @@ the last stdout line is JSON.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -26,17 +27,16 @@ import time
 from typing import Any
 
 from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from kgad.algos import LEARNERS, train
 from kgad.algos.runtime import torch_threads
 from kgad.cell import TRAIN, make_env_factory, resolve_cell
-from kgad.config import CONF_DIR, register_configs
+from kgad.config import CONF_DIR, Config, register_configs, typed
 
 
-def _cfg(overrides: list[str], tmp: str):
+def _cfg(overrides: list[str], tmp: str) -> Config:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=[f"tracking.uri=sqlite:///{tmp}/b.db", *overrides])
+        return typed(compose(config_name="config", overrides=[f"tracking.uri=sqlite:///{tmp}/b.db", *overrides]))
 
 
 def sb3_ppo(make_env, algo: dict[str, Any], frames: int, batch: int, n_envs: int, seed: int) -> dict[str, Any]:
@@ -78,7 +78,7 @@ def main(argv: list[str]) -> dict[str, Any]:
         batch = int(cfg.budget.frames_per_batch)
 
         # -- 1. PPO: ours against SB3 ----------------------------------------------------------
-        algo: dict[str, Any] = OmegaConf.to_container(cfg.algo, resolve=True)  # type: ignore[assignment]
+        algo: dict[str, Any] = dataclasses.asdict(cfg.algo)
         workers = int(cfg.budget.train_workers)
         tic = time.perf_counter()
         ours = train(make_env, algo, total_frames=args.frames, frames_per_batch=batch, seed=0, workers=workers,
@@ -115,7 +115,7 @@ def main(argv: list[str]) -> dict[str, Any]:
         print("\nlearners (collection frames/s, gradient steps/s of learning):", flush=True)
         for name in LEARNERS:
             learner = _cfg(["task=cube", f"algo={name}", *overrides], tmp)
-            spec: dict[str, Any] = OmegaConf.to_container(learner.algo, resolve=True)  # type: ignore[assignment]
+            spec: dict[str, Any] = dataclasses.asdict(learner.algo)
             frames = args.frames if name == "ppo" else args.off_policy_frames
             if name != "ppo":
                 spec["init_random_frames"] = min(int(spec["init_random_frames"]), frames // 4)

@@ -14,17 +14,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
 
 from kgad import figures, kg, tracking
 from kgad.algos import EvalResult, TrainResult, evaluate, train
-from kgad.algos.evaluate import ZeroAction
-from kgad.config import MECHANISMS
+from kgad.algos.evaluation import ZeroAction
+from kgad.config import MECHANISMS, Config, as_container, as_yaml
 from kgad.design import Bound, GraspStrategy
 from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.grasp import ACTION_DIM
 from kgad.envs.residual import residual_env
-from kgad.envs.success import SuccessConfig
 from kgad.envs.task import DESIGN_CHECKS, TaskThresholds
 from kgad.kg.graph import graph_digest
 from kgad.resolve import Resolution, generic_bounds, resolve_design
@@ -55,7 +53,7 @@ class RewardSetup:
         }
 
 
-def reward_setup(cfg: DictConfig, res: Resolution, purpose: str) -> RewardSetup:
+def reward_setup(cfg: Config, res: Resolution, purpose: str) -> RewardSetup:
     """The reward of the cell's environment for ``purpose`` (:data:`EVAL` or :data:`TRAIN`).
 
     The evaluation reward never depends on ``kg_prior``: the config's weights (``conf/reward``),
@@ -67,9 +65,9 @@ def reward_setup(cfg: DictConfig, res: Resolution, purpose: str) -> RewardSetup:
     """
     if purpose not in (EVAL, TRAIN):
         raise ValueError(f"purpose={purpose!r}; allowed: {EVAL}, {TRAIN}")
-    reward = RewardConfig(**OmegaConf.to_container(cfg.reward, resolve=True))  # type: ignore[arg-type]
-    thresholds = TaskThresholds(**OmegaConf.to_container(cfg.task.thresholds, resolve=True))  # type: ignore[arg-type]
-    generic = generic_bounds(OmegaConf.to_container(cfg.generic), res.design)  # type: ignore[arg-type]
+    reward: RewardConfig = cfg.reward
+    thresholds: TaskThresholds = cfg.task.thresholds
+    generic = generic_bounds(dataclasses.asdict(cfg.generic), res.design)
     if purpose == TRAIN and cfg.kg_prior.reward:
         weights = kg.reward_weights(kg.load_graph(cfg.kg_prior.graph), cfg.task.object)
         reward, thresholds = graph_reward(reward, thresholds, weights)
@@ -77,7 +75,7 @@ def reward_setup(cfg: DictConfig, res: Resolution, purpose: str) -> RewardSetup:
     return RewardSetup("config", reward, thresholds, generic)
 
 
-def make_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> Callable[[], gym.Env]:
+def make_env_factory(cfg: Config, res: Resolution, purpose: str = EVAL) -> Callable[[], gym.Env]:
     """A picklable factory of the cell's environment, built from the resolved cell only, with the
     reward for ``purpose`` (:func:`reward_setup`); with the ``action_prior`` mechanism the
     environment is driven by the graph's grasp strategy plus the policy's correction
@@ -88,12 +86,12 @@ def make_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> C
     return partial(residual_env, make_grasp_env, grasp_strategy_of(cfg), float(cfg.kg_prior.residual_scale))
 
 
-def grasp_strategy_of(cfg: DictConfig) -> GraspStrategy:
+def grasp_strategy_of(cfg: Config) -> GraspStrategy:
     """The graph's grasp strategy for the cell's task (the base controller's, the probe's)."""
     return kg.grasp_strategy(kg.load_graph(cfg.kg_prior.graph), cfg.task.object)
 
 
-def grasp_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> partial[GraspEnv]:
+def grasp_env_factory(cfg: Config, res: Resolution, purpose: str = EVAL) -> partial[GraspEnv]:
     """A factory of the cell's bare :class:`GraspEnv` (no base controller), with the reward for
     ``purpose``."""
     setup = reward_setup(cfg, res, purpose)
@@ -106,7 +104,7 @@ def grasp_env_factory(cfg: DictConfig, res: Resolution, purpose: str = EVAL) -> 
         cost_ranges=setup.cost_ranges,
         reward=setup.reward,
         thresholds=setup.thresholds,
-        success=SuccessConfig(**OmegaConf.to_container(cfg.success, resolve=True)),  # type: ignore[arg-type]
+        success=cfg.success,
         area=tuple(cfg.task.area),
         lift_height=cfg.task.lift_height,
         move_distance=cfg.task.move_distance,
@@ -141,7 +139,7 @@ def graph_reward(
 
 def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int) -> Path:
     """One evaluation grasp of the trained policy, rendered to a GIF."""
-    from kgad.algos.evaluate import EVAL_SEED_OFFSET, numpy_policy
+    from kgad.algos.evaluation import EVAL_SEED_OFFSET, numpy_policy
     from kgad.envs.media import record_gif
 
     env = make_env()
@@ -163,7 +161,7 @@ class CellOutcome:
     base: EvalResult | None = None  #: the base controller alone (action_prior), on the same attempts
 
 
-def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
+def resolve_cell(cfg: Config, strict: bool = True) -> Resolution:
     """The design of the cell ``cfg`` describes (see :func:`kgad.resolve.resolve_design`)."""
     return resolve_design(
         task=cfg.task.object,
@@ -171,10 +169,10 @@ def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
         n_bins=cfg.parameter.n_bins,
         bin=cfg.parameter.bin,
         value=cfg.parameter.value,
-        pinned=OmegaConf.to_container(cfg.design),  # type: ignore[arg-type]
+        pinned=dataclasses.asdict(cfg.design),
         kg_bounds=cfg.kg_prior.bounds,
         kg_fixed=cfg.kg_prior.fixed,
-        generic=OmegaConf.to_container(cfg.generic),  # type: ignore[arg-type]
+        generic=dataclasses.asdict(cfg.generic),
         graph_path=cfg.kg_prior.graph,
         strict=strict,
         use_experience=cfg.kg_prior.experience,
@@ -187,7 +185,7 @@ def resolve_cell(cfg: DictConfig, strict: bool = True) -> Resolution:
 CURVE_METRICS: tuple[str, ...] = ("eval/success_rate", "eval/lift_rate", "eval/damage_rate", "eval/grasp_reward")
 
 
-def curve_evaluator(cfg: DictConfig, make_eval_env: Callable[[], gym.Env]) -> Callable[[TrainResult], None] | None:
+def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callable[[TrainResult], None] | None:
     """The learners' ``on_batch`` hook that evaluates the policy every ``budget.eval_every`` frames
     on ``budget.curve_grasps`` fresh attempts (the evaluation yardstick, its own seeds) and adds
     :data:`CURVE_METRICS` to the training curves at those frames; None if ``eval_every`` is 0. The
@@ -217,12 +215,12 @@ def curve_evaluator(cfg: DictConfig, make_eval_env: Callable[[], gym.Env]) -> Ca
 CURVE_SEED_OFFSET = 500_000
 
 
-def mechanisms_of(cfg: DictConfig) -> str:
+def mechanisms_of(cfg: Config) -> str:
     """The knowledge mechanisms that are on, comma-separated in :data:`MECHANISMS` order ("none")."""
-    return ",".join(m for m in MECHANISMS if cfg.kg_prior[m]) or "none"
+    return ",".join(m for m in MECHANISMS if getattr(cfg.kg_prior, m)) or "none"
 
 
-def tags_of(cfg: DictConfig) -> dict[str, object]:
+def tags_of(cfg: Config) -> dict[str, object]:
     return {
         "task": cfg.task.name,
         "algo": cfg.algo.name,
@@ -234,15 +232,15 @@ def tags_of(cfg: DictConfig) -> dict[str, object]:
         "budget": cfg.budget.name,
         # the knowledge that reached the cell (write-back records it with its experience)
         "mechanisms": mechanisms_of(cfg),
-        **{f"kg_prior.{m}": bool(cfg.kg_prior[m]) for m in MECHANISMS},
+        **{f"kg_prior.{m}": bool(getattr(cfg.kg_prior, m)) for m in MECHANISMS},
         "experience": bool(cfg.kg_prior.fixed and cfg.kg_prior.experience),
     }
 
 
-def run_cell(cfg: DictConfig) -> CellOutcome:
+def run_cell(cfg: Config) -> CellOutcome:
     """Run one cell end to end inside one MLflow run (FAILED, with the error, if anything raises)."""
     start = time.perf_counter()
-    resolved_yaml = OmegaConf.to_yaml(cfg, resolve=True)
+    resolved_yaml = as_yaml(cfg)
     tags = {
         **tags_of(cfg),
         "config_hash": tracking.config_hash(resolved_yaml),
@@ -253,7 +251,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
     run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"
     with tracking.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name) as run:
         run.set_tags(tags)
-        run.log_params(tracking.flatten(OmegaConf.to_container(cfg, resolve=True)))  # type: ignore[arg-type]
+        run.log_params(tracking.flatten(as_container(cfg)))
         run.log_text(resolved_yaml, "config.yaml")
 
         res = resolve_cell(cfg)
@@ -271,7 +269,7 @@ def run_cell(cfg: DictConfig) -> CellOutcome:
         make_eval_env = make_env_factory(cfg, res, EVAL)
         trained = train(
             make_env,
-            OmegaConf.to_container(cfg.algo, resolve=True),  # type: ignore[arg-type]
+            cfg.algo,
             total_frames=cfg.budget.total_frames,
             frames_per_batch=cfg.budget.frames_per_batch,
             seed=cfg.seed,
@@ -340,7 +338,7 @@ def verdict(ev: EvalResult, action_prior: bool) -> str:
     return f"result: {who} does NOT do the task: it succeeds in {attempts} (below {SUCCEEDS_AT:.0%})"
 
 
-def print_summary(cfg: DictConfig, out: CellOutcome) -> None:
+def print_summary(cfg: Config, out: CellOutcome) -> None:
     """The short human summary of a cell, on stdout."""
     res, tr, ev = out.resolution, out.train, out.eval
     lines = [

@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING, OmegaConf
+from omegaconf import MISSING, DictConfig, OmegaConf
 
+from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig
 from kgad.envs.reward import RewardConfig
 from kgad.envs.success import SuccessConfig
 from kgad.envs.task import TaskThresholds
@@ -35,55 +36,6 @@ class TaskConfig:
     move_distance: float = 0.10  #: horizontal move along the robot's forward (+x) direction [m].
     #: event thresholds and design-check facts (schema: kgad.envs.task.TaskThresholds).
     thresholds: Any = MISSING
-
-
-@dataclass
-class PPOConfig:
-    """Proximal Policy Optimization (clipped objective, GAE). Defaults per paper section 3.5.1."""
-
-    name: str = "ppo"  #: algorithm name (tag `algo`).
-    lr: float = 0.005  #: Adam learning rate (the paper's 0.5%).
-    minibatch_size: int = 256  #: transitions per gradient step (the paper's 256).
-    num_epochs: int = 4  #: passes over each collected batch.
-    gamma: float = 0.99  #: discount factor.
-    gae_lambda: float = 0.95  #: GAE lambda.
-    clip_epsilon: float = 0.2  #: PPO ratio clipping range.
-    entropy_coef: float = 1.0e-3  #: entropy bonus coefficient.
-    critic_coef: float = 0.5  #: value-loss coefficient.
-    max_grad_norm: float = 0.5  #: gradient-norm clip.
-    hidden_sizes: list[int] = field(default_factory=lambda: [64, 64])  #: MLP widths of actor and critic.
-    #: normalise the observations by their running mean and variance (kgad.algos.normalize;
-    #: SB3's VecNormalize); not in the paper.
-    obs_norm: bool = False
-    #: intra-op torch threads while training (1: small networks are fastest on one thread, see
-    #: kgad.algos.runtime.torch_threads; not a paper hyperparameter).
-    torch_threads: int = 1
-
-
-@dataclass
-class OffPolicyConfig:
-    """SAC, TD3 and DDPG (TorchRL SACLoss, TD3Loss, DDPGLoss; kgad.algos.offpolicy). The paper gives
-    PPO's hyperparameters only (its section 3.5.1: learning rate 0.5%, batch 256); these defaults
-    are ours, from the algorithms' original papers, and are documented per option in conf/algo/."""
-
-    name: str = MISSING  #: sac, td3 or ddpg (tag `algo`).
-    lr_actor: float = 3.0e-4  #: Adam learning rate of the actor.
-    lr_critic: float = 3.0e-4  #: Adam learning rate of the critic(s).
-    lr_alpha: float = 3.0e-4  #: Adam learning rate of SAC's temperature (SAC only).
-    alpha_init: float = 1.0  #: SAC's initial temperature (target entropy: -act_dim).
-    gamma: float = 0.99  #: discount factor.
-    tau: float = 0.005  #: Polyak factor of the target networks (per gradient step).
-    batch_size: int = 256  #: transitions per gradient step (the paper's 256).
-    buffer_size: int = 100_000  #: replay capacity (uniform sampling; no prioritized replay on torch 2.13.0).
-    init_random_frames: int = 1000  #: frames of uniform random actions before learning starts.
-    utd_ratio: float = 1.0  #: gradient steps per collected frame (update-to-data ratio).
-    exploration_sigma: float = 0.1  #: std of the additive Gaussian exploration noise (TD3, DDPG).
-    policy_noise: float = 0.2  #: TD3's target-policy smoothing noise std.
-    noise_clip: float = 0.5  #: TD3's clip of that noise.
-    policy_delay: int = 2  #: TD3's critic steps per actor step.
-    #: MLP widths of actor and critics (PPO's, so the learners compare on one network size).
-    hidden_sizes: list[int] = field(default_factory=lambda: [64, 64])
-    torch_threads: int = 1  #: intra-op torch threads while training (kgad.algos.runtime.torch_threads).
 
 
 @dataclass
@@ -221,6 +173,26 @@ class Config:
     sim: SimConfig = field(default_factory=SimConfig)
     seed: int = 0  #: seeds torch, numpy and the environments.
     quiet: bool = False  #: suppress the progress bar (the summary still prints).
+
+
+def typed(cfg: DictConfig) -> Config:
+    """The composed config as the typed :class:`Config`, every group its schema's dataclass (the
+    learner a PPOConfig or OffPolicyConfig, the reward a RewardConfig, ...): the one conversion,
+    at the boundary (:mod:`kgad.run`); nothing below it reads the raw DictConfig."""
+    obj = OmegaConf.to_object(cfg)
+    if not isinstance(obj, Config):
+        raise TypeError(f"expected the root config (schema Config), got {type(obj).__name__}")
+    return obj
+
+
+def as_container(cfg: Config) -> dict[str, Any]:
+    """The typed config as plain nested dicts (enums as their names): for logging its values."""
+    return OmegaConf.to_container(OmegaConf.structured(cfg), resolve=True, enum_to_str=True)  # type: ignore[return-value]
+
+
+def as_yaml(cfg: Config) -> str:
+    """The typed config as YAML (the run's ``config.yaml`` and its hash)."""
+    return OmegaConf.to_yaml(OmegaConf.structured(cfg), resolve=True)
 
 
 def register_configs() -> None:

@@ -48,7 +48,7 @@ def probe(overrides: list[str]) -> dict[str, Any]:
     from hydra.core.global_hydra import GlobalHydra
 
     from kgad.cell import EVAL, grasp_env_factory, grasp_strategy_of, resolve_cell
-    from kgad.config import CONF_DIR, register_configs
+    from kgad.config import CONF_DIR, register_configs, typed
     from kgad.envs.reward import DESIGN_TERMS, TASK_TERMS
     from kgad.envs.scripted import ScriptedGrasp
     from kgad.resolve import violations
@@ -56,7 +56,7 @@ def probe(overrides: list[str]) -> dict[str, Any]:
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"budget.max_episode_steps={PROBE_STEPS}", *overrides])
+        cfg = typed(compose(config_name="config", overrides=[f"budget.max_episode_steps={PROBE_STEPS}", *overrides]))
     res = resolve_cell(cfg, strict=False)
     env = grasp_env_factory(cfg, res, EVAL)()
     try:

@@ -1,6 +1,7 @@
 """Command line of one cell: ``python -m kgad.run task=gear algo=ppo kg_prior=on`` (``-m`` for sweeps).
 
-Returns ``eval/avg_reward`` so Hydra sweepers can optimise it.
+The composed config is typed here, once (:func:`kgad.config.typed`); returns ``eval/avg_reward``
+so Hydra sweepers can optimise it.
 """
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from kgad.config import CONF_DIR, register_configs
+from kgad.config import CONF_DIR, register_configs, typed
 
 register_configs()
 
@@ -17,7 +18,7 @@ register_configs()
 def main(cfg: DictConfig) -> float:
     from kgad.cell import run_cell
 
-    return run_cell(cfg).eval.avg_reward
+    return run_cell(typed(cfg)).eval.avg_reward
 
 
 if __name__ == "__main__":

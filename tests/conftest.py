@@ -9,7 +9,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig
 
-from kgad.config import CONF_DIR, register_configs
+from kgad.config import CONF_DIR, Config, register_configs, typed
 
 
 @pytest.fixture
@@ -20,3 +20,9 @@ def compose_cfg() -> Iterator[Callable[..., DictConfig]]:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         yield lambda *overrides: compose(config_name="config", overrides=list(overrides))
     GlobalHydra.instance().clear()
+
+
+@pytest.fixture
+def typed_cfg(compose_cfg) -> Callable[..., Config]:
+    """typed_cfg(*overrides) -> the composed config, typed as kgad.run types it (kgad.config.typed)."""
+    return lambda *overrides: typed(compose_cfg(*overrides))

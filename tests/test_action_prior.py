@@ -178,11 +178,11 @@ def test_a_residual_scale_outside_0_1_is_refused(scale):
         env.close()
 
 
-def test_the_switch_puts_the_base_controller_in_both_the_training_and_the_evaluation_env(compose_cfg):
+def test_the_switch_puts_the_base_controller_in_both_the_training_and_the_evaluation_env(typed_cfg):
     from kgad.cell import EVAL, TRAIN, make_env_factory, resolve_cell, tags_of
 
     for on in (True, False):
-        cfg = compose_cfg("task=cube", "sim.arm=floating", f"kg_prior.action_prior={str(on).lower()}")
+        cfg = typed_cfg("task=cube", "sim.arm=floating", f"kg_prior.action_prior={str(on).lower()}")
         res = resolve_cell(cfg)
         for purpose in (TRAIN, EVAL):
             env = make_env_factory(cfg, res, purpose)()
@@ -196,7 +196,7 @@ def test_the_switch_puts_the_base_controller_in_both_the_training_and_the_evalua
 
 def test_the_learners_start_with_a_correction_near_zero():
     from kgad.algos.collect import TorchRLEnv
-    from kgad.algos.evaluate import numpy_policy
+    from kgad.algos.evaluation import numpy_policy
     from kgad.algos.offpolicy import deterministic_actor
     from kgad.algos.ppo import build_actor
 

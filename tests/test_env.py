@@ -358,17 +358,17 @@ def test_kg_prior_on_and_off_evaluate_the_same_design_in_the_same_env():
     from hydra import compose, initialize_config_dir
 
     from kgad.cell import make_env_factory, resolve_cell
-    from kgad.config import CONF_DIR, register_configs
+    from kgad.config import CONF_DIR, register_configs, typed
 
     register_configs()
     envs = {}
     for prior in ("on", "off"):
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = compose(
+            cfg = typed(compose(
                 config_name="config",
                 overrides=["task=cube", f"kg_prior={prior}", "design.length=0.06", "design.force=80",
                            "design.friction=0.7", "design.stroke=0.1", "sim.arm=floating"],
-            )
+            ))
         envs[prior] = make_env_factory(cfg, resolve_cell(cfg))()
     try:
         on, off = envs["on"].unwrapped, envs["off"].unwrapped

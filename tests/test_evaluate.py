@@ -11,7 +11,7 @@ from torchrl.data import Bounded
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from kgad import kg
-from kgad.algos.evaluate import TanhMode, as_numpy_policy, evaluate, numpy_policy
+from kgad.algos.evaluation import TanhMode, as_numpy_policy, evaluate, numpy_policy
 from kgad.algos.ppo import build_actor
 from kgad.envs import GraspEnv
 
@@ -44,7 +44,7 @@ def test_the_mode_policy_is_the_actors_deterministic_action():
 
 
 def test_a_deterministic_actor_acts_through_its_network_with_the_same_actions():
-    from kgad.algos.evaluate import NetAction
+    from kgad.algos.evaluation import NetAction
     from kgad.algos.offpolicy import deterministic_actor
 
     torch.manual_seed(2)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kgad.algos import LEARNERS, train
-from kgad.algos.evaluate import numpy_policy
+from kgad.algos.evaluation import numpy_policy
 from kgad.envs.pointmass import STEPS, PointMass
 
 

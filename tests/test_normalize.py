@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from kgad.algos import train
-from kgad.algos.evaluate import numpy_policy
+from kgad.algos.evaluation import numpy_policy
 from kgad.algos.normalize import ObsNorm
 from kgad.envs.pointmass import STEPS, PointMass
 

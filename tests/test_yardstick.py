@@ -11,7 +11,7 @@ from tensordict import TensorDict
 
 from kgad.algos import evaluate
 from kgad.cell import EVAL, TRAIN, grasp_env_factory, grasp_strategy_of, resolve_cell, reward_setup
-from kgad.config import CONF_DIR, register_configs
+from kgad.config import CONF_DIR, register_configs, typed
 from kgad.envs.scripted import ScriptedGrasp
 
 PINNED = ["design.length=0.06", "design.force=80", "design.friction=0.7", "design.stroke=0.1"]
@@ -22,7 +22,7 @@ def cfg_for(*overrides: str):
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
+        return typed(compose(config_name="config", overrides=list(overrides)))
 
 
 class ScriptedPolicy:

@@ -29,11 +29,8 @@ from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
 from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, make_collector, running
+from kgad.algos.hyperparams import OFF_POLICY, OffPolicyConfig
 from kgad.algos.ppo import TrainResult, build_actor, small_output, tanh_sampler, training_env
-from kgad.config import OffPolicyConfig
-
-#: The off-policy algorithms this module trains.
-ALGORITHMS: tuple[str, ...] = ("sac", "td3", "ddpg")
 
 
 def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int]) -> TensorDictModule:
@@ -66,8 +63,8 @@ def train_offpolicy(
     """Train ``cfg.name`` (sac, td3 or ddpg) on ``make_env()`` for ``total_frames`` steps collected
     by ``workers`` processes (call it through :func:`kgad.algos.train`, which also sets the torch
     threads)."""
-    if cfg.name not in ALGORITHMS:
-        raise ValueError(f"algo.name={cfg.name!r} is not an off-policy algorithm; allowed: {', '.join(ALGORITHMS)}")
+    if cfg.name not in OFF_POLICY:
+        raise ValueError(f"algo.name={cfg.name!r} is not an off-policy algorithm; allowed: {', '.join(OFF_POLICY)}")
     start = time.perf_counter()  # the training's wall time includes building envs and workers
     factory, env = training_env(make_env, seed)
     obs_dim = env.observation_spec["observation"].shape[-1]

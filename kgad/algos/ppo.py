@@ -28,8 +28,8 @@ from kgad.algos.collect import (
     make_collector,
     running,
 )
+from kgad.algos.hyperparams import PPOConfig
 from kgad.algos.normalize import ObsNorm
-from kgad.config import PPOConfig
 
 
 @dataclass
