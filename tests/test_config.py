@@ -6,7 +6,7 @@ import pytest
 from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ValidationError
 
-from kgad.config import CONF_DIR
+from kgad.config import CONF_DIR, MECHANISMS
 
 GROUPS = ["task", "algo", "parameter", "design", "kg_prior", "budget", "tracking"]
 
@@ -29,7 +29,7 @@ def test_defaults_are_the_documented_default_cell(compose_cfg):
         "egg", "ppo", "length", "on", "quick",
     )
     assert cfg.kg_prior.name == "on"  # the quoted "on" option, not a YAML boolean
-    assert (cfg.kg_prior.bounds, cfg.kg_prior.fixed, cfg.kg_prior.reward) == (True, True, True)
+    assert all(cfg.kg_prior[m] is True for m in MECHANISMS)  # kg_prior=on sets every mechanism
     assert cfg.algo.lr == 0.005 and cfg.algo.minibatch_size == 256
     assert cfg.tracking.uri == "sqlite:///mlflow.db"
     assert cfg.task.lift_height == 0.10 and cfg.task.move_distance == 0.10
@@ -37,7 +37,7 @@ def test_defaults_are_the_documented_default_cell(compose_cfg):
 
 def test_kg_prior_off_composes_as_disabled(compose_cfg):
     cfg = compose_cfg("kg_prior=off")
-    assert (cfg.kg_prior.bounds, cfg.kg_prior.fixed, cfg.kg_prior.reward) == (False, False, False)
+    assert all(cfg.kg_prior[m] is False for m in MECHANISMS)  # kg_prior=off sets none
     assert cfg.kg_prior.name == "off"
 
 
