@@ -32,6 +32,10 @@ class PPOConfig:
     #: normalise the observations by their running mean and variance (kgad.algos.normalize;
     #: SB3's VecNormalize); not in the paper.
     obs_norm: bool = False
+    #: the policy's initial standard deviation before the tanh squashing (its mean starts at 0).
+    #: Ours: 1.0 explores the whole action range; a base controller's corrections (action_prior)
+    #: want less (the egg's gentle grasp swings under noise).
+    init_std: float = 1.0
     #: intra-op torch threads while training (1: small networks are fastest on one thread, see
     #: kgad.algos.runtime.torch_threads; not a paper hyperparameter).
     torch_threads: int = 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -120,18 +121,22 @@ def small_output(mlp: nn.Module) -> nn.Module:
 
 
 def build_actor(
-    obs_dim: int, act_dim: int, hidden: list[int], action_spec: object, norm: ObsNorm | None = None
+    obs_dim: int, act_dim: int, hidden: list[int], action_spec: object, norm: ObsNorm | None = None,
+    init_std: float = 1.0,
 ) -> ProbabilisticActor:
     """A tanh-squashed Gaussian policy over the bounded actions [-1, 1]; it starts with mean
-    action near 0 and a pre-tanh standard deviation near 1 (:func:`small_output`). ``norm``: an
-    observation normalisation applied first."""
-    net = nn.Sequential(
-        *([norm] if norm is not None else []),
-        small_output(
-            MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(hidden), activation_class=nn.Tanh)
-        ),
-        NormalParamExtractor(),
+    action near 0 (:func:`small_output`) and a pre-tanh standard deviation near ``init_std``.
+    ``norm``: an observation normalisation applied first."""
+    if not init_std > 0:
+        raise ValueError(f"algo.init_std={init_std!r} is not allowed: it must be positive")
+    mlp = small_output(
+        MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(hidden), activation_class=nn.Tanh)
     )
+    extractor = NormalParamExtractor()  # scale = softplus(x + b), b such that x = 0 gives 1
+    with torch.no_grad():  # the scale half's bias: softplus(bias + b) = init_std
+        b = math.log(math.expm1(1.0))
+        [m for m in mlp.modules() if isinstance(m, nn.Linear)][-1].bias[act_dim:] = math.log(math.expm1(init_std)) - b
+    net = nn.Sequential(*([norm] if norm is not None else []), mlp, extractor)
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
     return ProbabilisticActor(
         module,
@@ -163,7 +168,7 @@ def train_ppo(
     act_dim = env.action_spec.shape[-1]
 
     norm = ObsNorm(obs_dim) if cfg.obs_norm else None  # one set of statistics for actor and critic
-    actor = build_actor(obs_dim, act_dim, list(cfg.hidden_sizes), env.action_spec, norm)
+    actor = build_actor(obs_dim, act_dim, list(cfg.hidden_sizes), env.action_spec, norm, cfg.init_std)
     critic = ValueOperator(
         nn.Sequential(
             *([norm] if norm is not None else []),
