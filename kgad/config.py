@@ -100,8 +100,9 @@ class KGPriorConfig:
     action_prior: bool = MISSING
     #: the policy's correction is this fraction of the full action, added to the base
     #: controller's (in (0, 1]; below 1 the correction cannot reverse the grip command). Ours,
-    #: not the paper's: large enough to move the grasp by a few mm per step.
-    residual_scale: float = 0.3
+    #: not the paper's: 0.1 (1 mm and 0.01 rad per step at most); at 0.3 the exploration noise
+    #: alone made the egg's gentle grasp fail in most training episodes.
+    residual_scale: float = 0.1
     graph: str | None = None  #: a Turtle file or folder; null for the shipped graph.
     #: use the graph's recorded design experience (only that of the cell's algorithm whose runs
     #: trained at least the cell's frames); false: resolve as if none were recorded, so a rerun

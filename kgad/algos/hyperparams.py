@@ -33,9 +33,11 @@ class PPOConfig:
     #: SB3's VecNormalize); not in the paper.
     obs_norm: bool = False
     #: the policy's initial standard deviation before the tanh squashing (its mean starts at 0).
-    #: Ours: 1.0 explores the whole action range; a base controller's corrections (action_prior)
-    #: want less (the egg's gentle grasp swings under noise).
-    init_std: float = 1.0
+    #: Ours, not the paper's: 0.3 because a base controller's corrections (action_prior) must be
+    #: gentle: with 1.0 the egg, held by its recommended 3.2 N, turns and tilts in the grip under
+    #: the exploration noise (training success 0-30%) and PPO drifted to a policy that never
+    #: grasped (egg, paper budget, lr 0.005). Plain PPO's baseline search varies it.
+    init_std: float = 0.3
     #: intra-op torch threads while training (1: small networks are fastest on one thread, see
     #: kgad.algos.runtime.torch_threads; not a paper hyperparameter).
     torch_threads: int = 1
