@@ -52,7 +52,7 @@ def test_ppo_with_obs_norm_learns_from_observations_in_millimetres(workers):
     normalised inputs would not end near the target)."""
     make_env = partial(PointMass, obs_scale=1000.0)
     algo = {"name": "ppo", "lr": 3e-3, "hidden_sizes": [32, 32], "minibatch_size": 64, "num_epochs": 8,
-            "obs_norm": True}
+            "obs_norm": True, "init_std": 1.0}  # a plain task: explore the whole range
     result = train(make_env, algo, total_frames=6144, frames_per_batch=256, seed=0, workers=workers, progress=False)
     norm = result.actor.module[0].module[0]
     assert isinstance(norm, ObsNorm) and float(norm.count) == 6144
