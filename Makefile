@@ -48,8 +48,10 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 	$(PIP) install --quiet --no-deps 'stable-baselines3==2.9.2'
 	$(PY) -m kgad.bench_learners
 
-reproduce-tables: $(STAMP)  ## rewrite the README's tables from the logged runs in $(TRACKING_URI) (kgad.tables)
-	$(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment learners_cube --readme README.md
+TABLES := learners_cube ppo_tasks_eval100
+
+reproduce-tables: $(STAMP)  ## rewrite the README's tables from the logged runs in $(TRACKING_URI) (kgad.tables; an experiment not there keeps its table)
+	for e in $(TABLES); do $(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
 
 clean:  ## remove run outputs (keeps .venv and mlflow.db)
 	rm -rf outputs multirun .pytest_cache .ruff_cache .mypy_cache

@@ -24,6 +24,10 @@ COLUMNS: dict[str, str] = {
     "eval/success_rate": "success",
     "eval/lift_rate": "lift",
     "eval/avg_reward": "eval reward",
+    "eval/grasp_reward": "grasp reward",
+    # the base controller alone on the same attempts (action_prior cells): what the learner adds
+    "base/success_rate": "base success",
+    "base/grasp_reward": "base grasp reward",
     "time/cell_s": "cell s",
     "time/train_s": "train s",
     "time/learn_s": "learn s",
@@ -123,8 +127,17 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--tracking-uri", default="sqlite:///mlflow.db")
     parser.add_argument("--experiment", default="learners_cube")
     parser.add_argument("--readme", type=Path)
+    parser.add_argument("--missing-ok", action="store_true",
+                        help="an experiment the store lacks leaves its table as it is (exit 0) instead of failing")
     args = parser.parse_args(argv)
-    table = rows(args.tracking_uri, args.experiment)
+    try:
+        table = rows(args.tracking_uri, args.experiment)
+    except SystemExit as err:
+        if not args.missing_ok:
+            raise
+        print(f"{err} (its table is left as it is)", file=sys.stderr)
+        print(json.dumps({"experiment": args.experiment, "missing": True}))
+        return 0
     text = markdown(table)
     if args.readme:
         write_between(args.readme, *markers(args.experiment), text, "kgad.tables")

@@ -63,3 +63,15 @@ def test_a_missing_store_or_experiment_is_refused_by_name(store, tmp_path):
     assert not (tmp_path / "typo.db").exists()
     with pytest.raises(SystemExit, match="no experiment 'nope'"):
         rows(store, "nope")
+
+
+def test_missing_ok_leaves_the_table_of_an_absent_experiment_as_it_is(store, tmp_path):
+    from kgad.tables import main, markers
+
+    begin, end = markers("nope")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"{begin}\nkept\n{end}\n")
+    assert main(["--tracking-uri", store, "--experiment", "nope", "--readme", str(readme), "--missing-ok"]) == 0
+    assert "kept" in readme.read_text()
+    with pytest.raises(SystemExit, match="no experiment 'nope'"):
+        main(["--tracking-uri", store, "--experiment", "nope", "--readme", str(readme)])
