@@ -279,23 +279,12 @@ def run_cell(cfg: Config) -> CellOutcome:
         )
         run.log_series((name, value, step) for name, pts in trained.curves.items() for step, value in pts)
 
-        result = evaluate(
-            make_eval_env,
-            trained.actor,
-            episodes=cfg.budget.eval_episodes,
-            grasps=cfg.budget.eval_grasps,
-            seed=cfg.seed,
-            workers=cfg.budget.eval_workers,
-        )
-        # the base controller alone on the same attempts: what the learner adds to the knowledge
-        base = evaluate(
-            make_eval_env,
-            ZeroAction(ACTION_DIM),
-            episodes=cfg.budget.eval_episodes,
-            grasps=cfg.budget.eval_grasps,
-            seed=cfg.seed,
-            workers=cfg.budget.eval_workers,
-        ) if cfg.kg_prior.action_prior else None
+        # the evaluation protocol: the same attempts for the policy and, under action_prior, for
+        # the base controller alone (what the learner adds to the knowledge)
+        protocol = dict(episodes=cfg.budget.eval_episodes, grasps=cfg.budget.eval_grasps, seed=cfg.seed,
+                        workers=cfg.budget.eval_workers)
+        result = evaluate(make_eval_env, trained.actor, **protocol)
+        base = evaluate(make_eval_env, ZeroAction(ACTION_DIM), **protocol) if cfg.kg_prior.action_prior else None
         wall = time.perf_counter() - start
         run.log_metrics(
             {
