@@ -1,8 +1,10 @@
 """Tables built from the logged runs: ``python -m kgad.tables [--experiment E] [--readme README.md]``.
 
 Every number comes from the MLflow store: the FINISHED runs of an experiment, grouped by the cell's
-tags (task, algo, kg_prior, knowledge mechanisms, budget, swept parameter and value), one row per
-group with the mean and the sample standard deviation over its seeds. Runs that did not finish (FAILED, KILLED, still RUNNING) are counted
+tags (task, algo, kg_prior, knowledge mechanisms, budget, swept parameter and value) and by every
+logged parameter that differs between cells sharing those tags (a hyperparameter search's
+``algo.lr``, say; never the seed), one row per group with the mean and the sample standard
+deviation over its seeds. Runs that did not finish (FAILED, KILLED, still RUNNING) are counted
 beside, never averaged in. ``--readme`` rewrites the README between the experiment's markers
 (:func:`markers`). The last stdout line is JSON.
 """
@@ -39,7 +41,7 @@ COLUMNS: dict[str, str] = {
 class Row:
     """One group of replicate cells."""
 
-    group: dict[str, str]
+    group: dict[str, str]  #: the group's tags (GROUP_TAGS), then the parameters that split it (split_params)
     seeds: list[str]
     mean: dict[str, float]
     std: dict[str, float]
@@ -73,9 +75,12 @@ def rows(uri: str, experiment: str) -> list[Row]:
     found = client.get_experiment_by_name(experiment)
     if found is None:
         raise SystemExit(f"kgad.tables: no experiment {experiment!r} in {uri}")
+    found_runs = client.search_runs([found.experiment_id], max_results=50_000)
+    split = split_params(found_runs)
+    names = (*GROUP_TAGS, *split)
     groups: dict[tuple[str, ...], list] = {}
-    for run in client.search_runs([found.experiment_id], max_results=50_000):
-        key = tuple(run.data.tags.get(t, "") for t in GROUP_TAGS)
+    for run in found_runs:
+        key = (*(run.data.tags.get(t, "") for t in GROUP_TAGS), *(run.data.params.get(p, "") for p in split))
         groups.setdefault(key, []).append(run)
     out = []
     for key in sorted(groups):
@@ -87,13 +92,33 @@ def rows(uri: str, experiment: str) -> list[Row]:
                 unfinished[r.info.status] = unfinished.get(r.info.status, 0) + 1
         values = {m: [r.data.metrics[m] for r in done if m in r.data.metrics] for m in COLUMNS}
         out.append(Row(
-            group=dict(zip(GROUP_TAGS, key, strict=True)),
+            group=dict(zip(names, key, strict=True)),
             seeds=sorted((r.data.tags.get("seed", "?") for r in done), key=lambda x: (len(x), x)),
             mean={m: float(np.mean(v)) for m, v in values.items() if v},
             std={m: float(np.std(v, ddof=1)) if len(v) > 1 else 0.0 for m, v in values.items() if v},
             unfinished=unfinished,
         ))
     return out
+
+
+#: Parameters that never split a group: the seed makes replicates.
+REPLICATE_PARAMS: frozenset[str] = frozenset({"seed"})
+
+
+def split_params(runs: list) -> list[str]:
+    """The logged parameters (sorted) that take more than one value among runs sharing their
+    GROUP_TAGS (a run that lacks one, from an older schema, counts as the value ""): what a sweep
+    varied beyond the tags. A parameter that follows the tags (the resolved design follows the
+    task) adds no column; the seed never splits."""
+    by_tags: dict[tuple[str, ...], list] = {}
+    for run in runs:
+        by_tags.setdefault(tuple(run.data.tags.get(t, "") for t in GROUP_TAGS), []).append(run)
+    split: set[str] = set()
+    for group in by_tags.values():
+        for name in set().union(*(r.data.params for r in group)) - REPLICATE_PARAMS:
+            if len({r.data.params.get(name, "") for r in group}) > 1:
+                split.add(name)
+    return sorted(split)
 
 
 def _tag(text: str) -> str:
@@ -106,10 +131,11 @@ def _tag(text: str) -> str:
 
 def markdown(table: list[Row]) -> str:
     """The rows as a Markdown table: mean ± sample standard deviation over the seeds."""
-    head = [*GROUP_TAGS, "seeds", *COLUMNS.values(), "not finished"]
+    keys = list(table[0].group) if table else list(GROUP_TAGS)
+    head = [*keys, "seeds", *COLUMNS.values(), "not finished"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in table:
-        cells = [_tag(r.group[t]) for t in GROUP_TAGS] + [",".join(r.seeds) or "-"]
+        cells = [_tag(r.group[t]) for t in keys] + [",".join(r.seeds) or "-"]
         for m in COLUMNS:
             if m not in r.mean:
                 cells.append("-")

@@ -75,3 +75,26 @@ def test_missing_ok_leaves_the_table_of_an_absent_experiment_as_it_is(store, tmp
     assert "kept" in readme.read_text()
     with pytest.raises(SystemExit, match="no experiment 'nope'"):
         main(["--tracking-uri", store, "--experiment", "nope", "--readme", str(readme)])
+
+
+def test_a_hyperparameter_search_gets_a_row_and_a_column_per_varied_parameter(tmp_path):
+    """Cells with the same tags that differ in a logged parameter (a search over algo.lr) are not
+    replicates: each value has its row, and the parameter its column; the seed never splits, and a
+    parameter that follows the tags (the task's resolved design) adds no column."""
+    uri = f"sqlite:///{tmp_path}/t.db"
+    client = MlflowClient(tracking_uri=uri)
+    exp = client.create_experiment("ppo_search")
+    for task, length in (("cube", "0.05"), ("egg", "0.04")):
+        for lr, seed, success in (("0.005", 1, 0.2), ("0.005", 2, 0.4), ("0.0003", 1, 0.9)):
+            run = client.create_run(exp, tags={"task": task, "algo": "ppo", "seed": str(seed)})
+            for name, value in (("algo.lr", lr), ("seed", str(seed)), ("design.resolved.length", length)):
+                client.log_param(run.info.run_id, name, value)
+            client.log_metric(run.info.run_id, "eval/success_rate", success)
+            client.set_terminated(run.info.run_id, "FINISHED")
+    table = rows(uri, "ppo_search")
+    assert [(r.group["task"], r.group["algo.lr"], r.seeds) for r in table] == [
+        ("cube", "0.0003", ["1"]), ("cube", "0.005", ["1", "2"]), ("egg", "0.0003", ["1"]), ("egg", "0.005", ["1", "2"])]
+    assert table[1].mean["eval/success_rate"] == pytest.approx(0.3)
+    head = markdown(table).splitlines()[0]
+    assert "| algo.lr | seeds |" in head and "design.resolved.length" not in head
+    mlflow.set_tracking_uri(None)
