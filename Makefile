@@ -48,7 +48,7 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 	$(PIP) install --quiet --no-deps 'stable-baselines3==2.9.2'
 	$(PY) -m kgad.bench_learners
 
-TABLES := learners_cube ppo_tasks_eval100
+TABLES := learners_cube ppo_tasks_eval100 mechanisms ppo_lr ppo_search
 
 reproduce-tables: $(STAMP)  ## rewrite the README's tables from the logged runs in $(TRACKING_URI) (kgad.tables; an experiment not there keeps its table)
 	for e in $(TABLES); do $(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
