@@ -190,10 +190,7 @@ def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callab
     on ``budget.curve_grasps`` fresh attempts (the evaluation yardstick, its own seeds) and adds
     :data:`CURVE_METRICS` to the training curves at those frames; None if ``eval_every`` is 0. The
     last point is the final evaluation's, so none is taken at the end of training."""
-    every, total = int(cfg.budget.eval_every), int(cfg.budget.total_frames)
-    if every < 0 or cfg.budget.curve_grasps < 1:
-        raise ValueError(f"budget.eval_every={every} / budget.curve_grasps={cfg.budget.curve_grasps} are not "
-                         f"allowed: they must be >= 0 / >= 1")
+    every, total = int(cfg.budget.eval_every), int(cfg.budget.total_frames)  # checked: kgad.config.check
     if every == 0:
         return None
     next_at = [every]

@@ -8,6 +8,8 @@ naming the key and the type expected. Every field is documented where it is decl
 from __future__ import annotations
 
 import enum
+import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -172,8 +174,89 @@ class Config:
     success: Any = MISSING  #: success thresholds (schema: kgad.envs.success.SuccessConfig).
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     sim: SimConfig = field(default_factory=SimConfig)
-    seed: int = 0  #: seeds torch, numpy and the environments.
+    seed: int = 0  #: seeds torch, numpy and the environments (0 <= seed < 2**32).
     quiet: bool = False  #: suppress the progress bar (the summary still prints).
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+class ConfigError(ValueError):
+    """A config value that is not allowed; the message names the key, the value and what is
+    allowed. ``python -m kgad.run`` refuses it before any work starts (exit code 2)."""
+
+
+#: The largest seed numpy's generators take, plus one.
+SEED_LIMIT = 2**32
+
+
+def _refuse(key: str, value: object, allowed: str) -> ConfigError:
+    return ConfigError(f"{key}={value!r} is not allowed: {allowed}")
+
+
+def _positive_ints(prefix: str, obj: object, names: tuple[str, ...], least: int = 1) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if value < least:
+            raise _refuse(f"{prefix}.{name}", value, f"it must be an integer >= {least}")
+
+
+def check(cfg: Config) -> None:
+    """Refuse a config value that cannot work, naming its key (:class:`ConfigError`); what needs
+    the graph (a value outside its feasible range) is checked when the cell's design is resolved."""
+    b = cfg.budget
+    _positive_ints("budget", b, ("total_frames", "frames_per_batch", "eval_episodes", "eval_grasps",
+                                 "max_episode_steps", "eval_workers", "train_workers", "curve_grasps"))
+    _positive_ints("budget", b, ("eval_every",), least=0)
+    if b.total_frames < b.frames_per_batch:
+        raise _refuse("budget.total_frames", b.total_frames,
+                      f"it must be at least budget.frames_per_batch={b.frames_per_batch} (one batch, one update)")
+    if b.frames_per_batch % b.train_workers:
+        raise _refuse("budget.frames_per_batch", b.frames_per_batch,
+                      f"it must be a multiple of budget.train_workers={b.train_workers} (each collects an equal share)")
+    if not 0 <= cfg.seed < SEED_LIMIT:
+        raise _refuse("seed", cfg.seed, f"it must be an integer in [0, {SEED_LIMIT})")
+    prm = cfg.parameter
+    _positive_ints("parameter", prm, ("n_bins",))
+    if prm.bin is not None and not 0 <= prm.bin < prm.n_bins:
+        raise _refuse("parameter.bin", prm.bin, f"it must be in [0, {prm.n_bins - 1}] (parameter.n_bins={prm.n_bins}) or null")
+    if prm.value is not None and not math.isfinite(prm.value):  # a range check needs the graph: resolve_design
+        raise _refuse(f"parameter.value (design.{prm.name})", prm.value, "it must be a finite number in SI units")
+    for name in ("length", "force", "friction", "stroke"):
+        value = getattr(cfg.design, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise _refuse(f"design.{name}", value, "it must be a positive finite number in SI units, or null")
+    if not 0.0 < cfg.kg_prior.residual_scale <= 1.0:
+        raise _refuse("kg_prior.residual_scale", cfg.kg_prior.residual_scale, "it must be in (0, 1]")
+    if cfg.kg_prior.graph is not None and not Path(cfg.kg_prior.graph).exists():
+        raise _refuse("kg_prior.graph", cfg.kg_prior.graph,
+                      "it names no file or folder (a Turtle file, a folder of them, or null for the shipped graph)")
+    check_tracking_uri(cfg.tracking.uri)
+
+
+#: The first bytes of every SQLite database file.
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def check_tracking_uri(uri: str, key: str = "tracking.uri", create: bool = True) -> None:
+    """Refuse a SQLite tracking store that cannot work: a folder that does not exist or cannot be
+    written, or a file that is not a SQLite database; with ``create=False`` (reading a store)
+    also a file that does not exist. Other URIs (a server) are left to MLflow."""
+    if not uri.startswith("sqlite:///"):
+        return
+    path = Path(uri.removeprefix("sqlite:///"))
+    if path.is_file():
+        with path.open("rb") as fh:
+            head = fh.read(len(SQLITE_HEADER))
+        if head and head != SQLITE_HEADER:
+            raise _refuse(key, uri, f"{path} is not a SQLite database (an MLflow store is sqlite:///<file>.db)")
+        return
+    if not create:
+        raise _refuse(key, uri, f"{path} does not exist (no store to read)")
+    folder = path.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise _refuse(key, uri, f"the folder {folder} does not exist or cannot be written "
+                                f"(the store is created there)")
 
 
 def typed(cfg: DictConfig) -> Config:

@@ -128,6 +128,8 @@ def resolve_design(
     # Place the swept parameter within its range given the others.
     swept_range = ranges(design)[swept]
     if value is not None:
+        if strict or not value > 0:
+            _check(swept_range, float(value), key=f"parameter.value (design.{swept})")
         design, sources[swept] = design.replace(**{swept: float(value)}), "override"
     elif bin is not None and swept not in pins:
         if swept_range.empty:
@@ -137,9 +139,12 @@ def resolve_design(
 
     bounds = ranges(design)
     if strict:
-        # The swept value first, then every other parameter, against its range given the rest.
-        for name in (swept, *[p for p in PARAMETERS if p != swept]):
-            _check(bounds[name], getattr(design, name))
+        # The pinned values first (a pinned value out of its range makes the others' ranges empty:
+        # name the cause, not a victim), then the swept value, then the rest, each against its
+        # range given the others.
+        order = [*sorted(pins, key=PARAMETERS.index), swept, *PARAMETERS]
+        for name in dict.fromkeys(order):
+            _check(bounds[name], getattr(design, name), key=f"design.{name}" if name in pins else "")
     facts = kg.gripper_facts(graph, task)
     return Resolution(design=design, sources=sources, bounds=bounds, swept=swept, spec=obj, facts=facts)
 
@@ -155,8 +160,9 @@ def violations(res: Resolution) -> list[str]:
     return out
 
 
-def _check(bound: Bound, value: float) -> None:
+def _check(bound: Bound, value: float, key: str = "") -> None:
+    """``bound.check(value)`` as a DesignError, prefixed with the config ``key`` that set the value."""
     try:
         bound.check(value)
     except ValueError as err:
-        raise DesignError(str(err)) from None
+        raise DesignError(f"{key}: {err}" if key else str(err)) from None

@@ -6,7 +6,7 @@ import pytest
 from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ValidationError
 
-from kgad.config import CONF_DIR, MECHANISMS
+from kgad.config import CONF_DIR, MECHANISMS, ConfigError, typed
 
 GROUPS = ["task", "algo", "parameter", "design", "kg_prior", "budget", "tracking"]
 
@@ -75,15 +75,12 @@ def test_experiment_files_are_global_overrides(compose_cfg):
 
 
 @pytest.mark.parametrize(("override", "match"), [
-    ("budget.eval_every=-1", r"budget.eval_every=-1 / budget.curve_grasps=20 are not allowed"),
-    ("budget.curve_grasps=0", r"budget.eval_every=8192 / budget.curve_grasps=0 are not allowed"),
+    ("budget.eval_every=-1", r"budget.eval_every=-1 is not allowed: it must be an integer >= 0"),
+    ("budget.curve_grasps=0", r"budget.curve_grasps=0 is not allowed: it must be an integer >= 1"),
 ])
 def test_a_bad_learning_curve_setting_is_refused_naming_the_key(compose_cfg, override, match):
-    from kgad.cell import curve_evaluator
-
-    cfg = compose_cfg("budget=paper", override)
-    with pytest.raises(ValueError, match=match):
-        curve_evaluator(cfg, lambda: None)  # type: ignore[arg-type,return-value]
+    with pytest.raises(ConfigError, match=match):
+        typed(compose_cfg("budget=paper", override))
 
 
 def test_curve_points_fall_on_every_n_frames_before_the_end(compose_cfg, monkeypatch):

@@ -1,0 +1,69 @@
+"""Bad input is refused before any work starts, naming the key, the bad value and what is allowed
+(issue 10's table of bad inputs, one test per row)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from kgad.config import ConfigError, typed
+from kgad.resolve import DesignError
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("budget.total_frames=-128", r"budget.total_frames=-128 is not allowed: it must be an integer >= 1"),
+    ("budget.total_frames=0", r"budget.total_frames=0 is not allowed"),
+    ("budget.total_frames=512", r"budget.total_frames=512 is not allowed: it must be at least "
+                                r"budget.frames_per_batch=1024"),
+    ("budget.frames_per_batch=0", r"budget.frames_per_batch=0 is not allowed: it must be an integer >= 1"),
+    ("budget.frames_per_batch=1023", r"budget.frames_per_batch=1023 is not allowed: it must be a multiple of "
+                                     r"budget.train_workers=2"),
+    ("budget.eval_episodes=0", r"budget.eval_episodes=0 is not allowed: it must be an integer >= 1"),
+    ("budget.eval_grasps=0", r"budget.eval_grasps=0 is not allowed"),
+    ("budget.train_workers=0", r"budget.train_workers=0 is not allowed"),
+    ("seed=-5", r"seed=-5 is not allowed: it must be an integer in \[0, 4294967296\)"),
+    ("parameter.bin=10", r"parameter.bin=10 is not allowed: it must be in \[0, 9\]"),
+    ("parameter.value=nan", r"parameter.value \(design.length\)=nan is not allowed: it must be a finite number"),
+    ("design.force=-3", r"design.force=-3.0 is not allowed: it must be a positive finite number"),
+    ("design.friction=inf", r"design.friction=inf is not allowed"),
+    ("kg_prior.residual_scale=0", r"kg_prior.residual_scale=0.0 is not allowed: it must be in \(0, 1\]"),
+    ("kg_prior.graph=/no/such/graph.ttl", r"kg_prior.graph='/no/such/graph.ttl' is not allowed: it names no file"),
+    ("tracking.uri=sqlite:////no/such/folder/m.db", r"the folder /no/such/folder does not exist or cannot be written"),
+])
+def test_a_config_value_that_cannot_work_is_refused_when_the_config_is_typed(compose_cfg, override, message):
+    with pytest.raises(ConfigError, match=message):
+        typed(compose_cfg("budget=paper", override))
+
+
+def test_a_tracking_store_that_is_not_sqlite_is_refused(compose_cfg, tmp_path):
+    corrupt = tmp_path / "m.db"
+    corrupt.write_text("not a database\n")
+    with pytest.raises(ConfigError, match=r"m.db is not a SQLite database"):
+        typed(compose_cfg(f"tracking.uri=sqlite:///{corrupt}"))
+
+
+def test_a_value_below_its_range_names_the_config_key_and_the_range(typed_cfg):
+    from kgad.cell import resolve_cell
+
+    with pytest.raises(DesignError, match=r"parameter.value \(design.length\): length=-1 m is below the feasible "
+                                          r"range \[0.031, 0.2\] m: bounded below by geometric feasibility"):
+        resolve_cell(typed_cfg("task=egg", "parameter=length", "parameter.value=-1"))
+
+
+def test_a_pinned_value_above_its_range_is_blamed_not_the_parameter_it_squeezes(typed_cfg):
+    """design.force=1e9 leaves no feasible finger length (the beam law); the cause is the force."""
+    from kgad.cell import resolve_cell
+
+    with pytest.raises(DesignError, match=r"design.force: force=1e\+09 N is above the feasible range \[54.9, 100\]"):
+        resolve_cell(typed_cfg("task=cube", "design.force=1e9"))
+
+
+def test_a_refused_command_line_exits_2_before_any_work_or_run(tmp_path):
+    store = tmp_path / "m.db"
+    proc = subprocess.run([sys.executable, "-m", "kgad.run", "seed=-5", f"tracking.uri=sqlite:///{store}"],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "kgad.run: error: seed=-5 is not allowed" in proc.stderr
+    assert "Traceback" not in proc.stderr and not store.exists()  # no store, so no run
