@@ -67,3 +67,28 @@ def test_a_refused_command_line_exits_2_before_any_work_or_run(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert "kgad.run: error: seed=-5 is not allowed" in proc.stderr
     assert "Traceback" not in proc.stderr and not store.exists()  # no store, so no run
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["bounds", "task=cube", "parameter=force", "length=NaN"],
+     "length='NaN' is not allowed: it must be a finite number"),
+    (["query", "SELECT ?s WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }"],
+     "SERVICE http://127.0.0.1:9/sparql is not allowed"),
+    (["query", "SELECT ?s FROM <http://127.0.0.1:9/g.ttl> WHERE { ?s ?p ?o }"],
+     "a FROM / FROM NAMED clause is not allowed"),
+])
+def test_the_graph_cli_refuses_what_would_blame_the_graph_or_reach_outside_it(capsys, argv, message):
+    from kgad.kg.cli import main
+
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_update_from_a_store_that_does_not_exist_is_refused_and_creates_nothing(capsys, tmp_path):
+    from kgad.kg.cli import main
+
+    typo = tmp_path / "mlfow.db"
+    assert main(["update", "--from-mlflow", "sweep", "--tracking-uri", f"sqlite:///{typo}"]) == 2
+    err = capsys.readouterr().err
+    assert f"--tracking-uri='sqlite:///{typo}' is not allowed: {typo} does not exist" in err
+    assert not typo.exists()

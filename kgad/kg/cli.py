@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from kgad.config import ConfigError, check_tracking_uri
 from kgad.design import PARAMETERS
 from kgad.probe import stdout_to_stderr
 
@@ -52,9 +54,34 @@ def _pairs(items: Sequence[str], allowed: Sequence[str]) -> dict[str, str]:
 
 def _float(key: str, value: str) -> float:
     try:
-        return float(value)
+        number = float(value)
     except ValueError:
         raise UsageError(f"{key}={value!r} is not a number") from None
+    if not math.isfinite(number):
+        raise UsageError(f"{key}={value!r} is not allowed: it must be a finite number in SI units")
+    return number
+
+
+def _offline(sparql: str, namespaces: dict[str, Any]) -> Any:
+    """The parsed query, refused if answering it would reach outside the graph: a ``SERVICE``
+    (a remote endpoint) or a ``FROM`` / ``FROM NAMED`` dataset (rdflib would fetch it)."""
+    from rdflib.plugins.sparql import prepareQuery
+    from rdflib.plugins.sparql.algebra import traverse
+
+    try:
+        query = prepareQuery(sparql, initNs=namespaces)
+    except Exception as exc:  # rdflib raises pyparsing errors on bad SPARQL
+        raise UsageError(f"bad SPARQL: {exc}") from None
+    if query.algebra.get("datasetClause"):
+        raise UsageError("a FROM / FROM NAMED clause is not allowed: the query is answered over the graph "
+                         "given by --graph alone, and nothing is fetched")
+    remote: list[str] = []
+    traverse(query.algebra, visitPre=lambda node: remote.append(str(node.get("term", "")))
+             if getattr(node, "name", "") == "ServiceGraphPattern" else None)
+    if remote:
+        raise UsageError(f"SERVICE {remote[0]} is not allowed: the query is answered over the local graph "
+                         f"alone, and no remote endpoint is called")
+    return query
 
 
 def cmd_bounds(args: argparse.Namespace) -> dict[str, Any]:
@@ -114,11 +141,9 @@ def cmd_query(args: argparse.Namespace) -> dict[str, Any]:
     from kgad import kg
     from kgad.kg.graph import NAMESPACES
 
+    query = _offline(args.sparql, NAMESPACES)
     graph = kg.load_graph(args.graph)
-    try:
-        result = graph.query(args.sparql, initNs=NAMESPACES)
-    except Exception as exc:  # rdflib raises pyparsing errors on bad SPARQL
-        raise UsageError(f"bad SPARQL: {exc}") from None
+    result = graph.query(query)
     if result.type == "ASK":
         return {"ask": bool(result.askAnswer)}
     if result.type != "SELECT":
@@ -186,6 +211,10 @@ def cmd_update(args: argparse.Namespace) -> dict[str, Any]:
     args.min_values = experience.MIN_VALUES if args.min_values is None else args.min_values
     if args.min_frames < 1 or args.min_values < 2:
         raise UsageError(f"--min-frames {args.min_frames} / --min-values {args.min_values}: allowed are >= 1 / >= 2")
+    try:
+        check_tracking_uri(args.tracking_uri, key="--tracking-uri", create=False)
+    except ConfigError as err:
+        raise UsageError(str(err)) from None
     records = experience.runs_from_mlflow(args.tracking_uri, args.from_mlflow)
     optima, refused = experience.optima(records, args.from_mlflow, min_frames=args.min_frames,
                                         min_values=args.min_values)
