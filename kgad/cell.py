@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import sys
 import time
 from collections.abc import Callable
@@ -14,6 +15,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from mlflow.entities import Run
 
 from kgad import figures, kg, tracking
 from kgad.algos import EvalResult, TrainResult, evaluate, train
@@ -234,17 +236,41 @@ def tags_of(cfg: Config) -> dict[str, object]:
     }
 
 
+#: Config keys that do not change a cell's result, left out of its config_hash: where it is
+#: logged, whether it prints progress or skips a finished twin, the evaluation's processes (the
+#: same figures with any number), whether a GIF is recorded.
+RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif")
+
+
+def cell_identity(cfg: Config) -> dict[str, str]:
+    """What makes a cell's result, as tags: ``git_commit`` (the code), ``graph_hash`` (the graph's
+    state: recorded experience changes what a kg_prior=on cell resolves) and ``config_hash``, a
+    hash of both and of the config without :data:`RESULT_INDEPENDENT` (design, task, learner,
+    mechanisms, budget, seed, ...). Two runs with one config_hash are the same cell: a sweep that
+    resumes skips a cell whose hash has a FINISHED run."""
+    tree = as_container(cfg)
+    for key in RESULT_INDEPENDENT:
+        *parents, leaf = key.split(".")
+        node = tree
+        for part in parents:
+            node = node.get(part, {})
+        node.pop(leaf, None)
+    identity = {"git_commit": tracking.git_commit(REPO_ROOT), "graph_hash": graph_digest(cfg.kg_prior.graph)}
+    text = json.dumps({"config": tree, **identity}, sort_keys=True, default=str)
+    return {**identity, "config_hash": tracking.config_hash(text)}
+
+
+def finished_twin(cfg: Config) -> Run | None:
+    """A FINISHED run of this cell (same config_hash) in its experiment, or None."""
+    return tracking.finished_run(cfg.tracking.uri, cfg.tracking.experiment, cell_identity(cfg)["config_hash"])
+
+
 def run_cell(cfg: Config) -> CellOutcome:
-    """Run one cell end to end inside one MLflow run (FAILED, with the error, if anything raises)."""
+    """Run one cell end to end inside one MLflow run (FAILED, with the error, if anything raises;
+    KILLED by SIGTERM or SIGINT), its training curves streamed to the run batch by batch."""
     start = time.perf_counter()
     resolved_yaml = as_yaml(cfg)
-    tags = {
-        **tags_of(cfg),
-        "config_hash": tracking.config_hash(resolved_yaml),
-        "git_commit": tracking.git_commit(REPO_ROOT),
-        # the graph's state: recorded experience changes what a kg_prior=on cell resolves
-        "graph_hash": graph_digest(cfg.kg_prior.graph),
-    }
+    tags = {**tags_of(cfg), **cell_identity(cfg)}
     run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"
     with tracking.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name) as run:
         run.set_tags(tags)
@@ -264,6 +290,13 @@ def run_cell(cfg: Config) -> CellOutcome:
         run.log_json(eval_setup.as_dict(), "eval_reward.json")
         make_env = make_env_factory(cfg, res, TRAIN)
         make_eval_env = make_env_factory(cfg, res, EVAL)
+        stream, curve_points = tracking.CurveStream(run), curve_evaluator(cfg, make_eval_env)
+
+        def on_batch(result: TrainResult) -> None:
+            if curve_points is not None:
+                curve_points(result)
+            stream(result)
+
         trained = train(
             make_env,
             cfg.algo,
@@ -272,9 +305,9 @@ def run_cell(cfg: Config) -> CellOutcome:
             seed=cfg.seed,
             workers=cfg.budget.train_workers,
             progress=not cfg.quiet,
-            on_batch=curve_evaluator(cfg, make_eval_env),
+            on_batch=on_batch,
         )
-        run.log_series((name, value, step) for name, pts in trained.curves.items() for step, value in pts)
+        stream.flush(trained.curves)
 
         # the evaluation protocol: the same attempts for the policy and, under action_prior, for
         # the base controller alone (what the learner adds to the knowledge)
@@ -324,6 +357,13 @@ def verdict(ev: EvalResult, action_prior: bool) -> str:
     return f"result: {who} does NOT do the task: it succeeds in {attempts} (below {SUCCEEDS_AT:.0%})"
 
 
+def ui_command(uri: str) -> str:
+    """How to open the MLflow UI on the store ``uri`` (``make ui`` reads ``TRACKING_URI``)."""
+    if uri.startswith(("http://", "https://")):
+        return f"open {uri} in a browser"
+    return f"make ui TRACKING_URI={uri}   (or: mlflow ui --backend-store-uri {uri})"
+
+
 def print_summary(cfg: Config, out: CellOutcome) -> None:
     """The short human summary of a cell, on stdout."""
     res, tr, ev = out.resolution, out.train, out.eval
@@ -358,7 +398,7 @@ def print_summary(cfg: Config, out: CellOutcome) -> None:
         f"{ev.physics_time:.1f} s summed over them), logging {out.logging_time:.1f} s",
         verdict(ev, cfg.kg_prior.action_prior),
         f"MLflow run {out.run_id} in {cfg.tracking.uri} (experiment '{cfg.tracking.experiment}'); "
-        f"open the UI with: make ui   (or: mlflow ui --backend-store-uri {cfg.tracking.uri})",
+        f"open the UI with: {ui_command(cfg.tracking.uri)}",
     ]
     print("\n".join(lines), flush=True)
     sys.stdout.flush()

@@ -176,6 +176,10 @@ class Config:
     sim: SimConfig = field(default_factory=SimConfig)
     seed: int = 0  #: seeds torch, numpy and the environments (0 <= seed < 2**32).
     quiet: bool = False  #: suppress the progress bar (the summary still prints).
+    #: skip the cell if its experiment holds a FINISHED run with its config_hash (the same design,
+    #: task, learner, mechanisms, budget, seed, graph and code: kgad.cell.cell_identity) and redo
+    #: it if that run FAILED, was KILLED or is missing; null: true in a sweep (-m), false for one cell.
+    resume: bool | None = None
 
     def __post_init__(self) -> None:
         check(self)

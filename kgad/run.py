@@ -5,12 +5,15 @@ that cannot work); returns ``eval/avg_reward`` so Hydra sweepers can optimise it
 
 Exit codes of a single cell: 0 done, 2 a bad command line (a config value refused before any work
 starts, or a design value outside its feasible range, whose MLflow run ends FAILED with the
-message), 1 a failure of the work. In a sweep (``-m``) a refused cell fails alone and the sweep
-goes on to the next.
+message), 1 a failure of the work, 128 + N stopped by signal N (SIGTERM, SIGINT: the run ends
+KILLED). In a sweep (``-m``) a refused cell fails alone and the sweep goes on to the next; a
+signal stops the sweep. A sweep resumes (``resume``, default true with ``-m``): a cell that already
+has a FINISHED run in its experiment is skipped.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 from typing import NoReturn
 
@@ -29,23 +32,33 @@ USAGE_ERROR = 2
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> float:
+    sweep = HydraConfig.get().mode == RunMode.MULTIRUN
     try:
         cell_cfg = typed(cfg)  # before the heavy imports: a refusal costs no time
     except ConfigError as err:
-        refuse(err)
-    from kgad.cell import run_cell
+        refuse(err, sweep)
+    from kgad.cell import finished_twin, run_cell
     from kgad.resolve import DesignError
+    from kgad.tracking import Interrupted
 
+    cell_cfg.resume = sweep if cell_cfg.resume is None else cell_cfg.resume
+    if cell_cfg.resume and (twin := finished_twin(cell_cfg)) is not None:
+        print(f"kgad.run: skipped: run {twin.info.run_id} of experiment '{cell_cfg.tracking.experiment}' already "
+              f"FINISHED this cell (same config_hash; resume=false redoes it)", file=sys.stderr)
+        return float(twin.data.metrics.get("eval/avg_reward", float("nan")))
     try:
         return run_cell(cell_cfg).eval.avg_reward
     except DesignError as err:
-        refuse(err)
+        refuse(err, sweep)
+    except Interrupted as err:
+        print(f"kgad.run: {err}: the cell's run ends KILLED with what it logged", file=sys.stderr)
+        sys.exit(128 + signal.Signals[err.signal].value)
 
 
-def refuse(err: Exception) -> NoReturn:
+def refuse(err: Exception, sweep: bool) -> NoReturn:
     """A refused cell: in a sweep, fail this cell alone (the sweep goes on); else print the
     message and exit with :data:`USAGE_ERROR`."""
-    if HydraConfig.get().mode == RunMode.MULTIRUN:
+    if sweep:
         raise err
     print(f"kgad.run: error: {err}", file=sys.stderr)
     sys.exit(USAGE_ERROR)

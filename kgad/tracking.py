@@ -6,19 +6,23 @@ process never share state, and nothing is printed on stdout.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
+import shutil
+import signal
 import subprocess
 import tempfile
+import threading
 import time
 import traceback
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mlflow.entities import Metric, Param, RunTag
+from mlflow.entities import Metric, Param, Run, RunTag
 from mlflow.tracking import MlflowClient
 
 _BATCH = 1000  # MLflow accepts at most 1000 metrics (100 params) per log_batch call.
@@ -109,23 +113,143 @@ class CellRun:
         return self._artifact_dir
 
 
+class CurveStream:
+    """A learner's ``on_batch`` hook that logs the training-curve points added since its last
+    call, so a cell's curves reach the store while it runs (a signal or a crash loses at most
+    one batch of them); :meth:`flush` logs the rest at the end."""
+
+    def __init__(self, run: CellRun) -> None:
+        self.run = run
+        self.sent: dict[str, int] = {}
+
+    def __call__(self, result: Any) -> None:
+        self.flush(result.curves)
+
+    def flush(self, curves: Mapping[str, list[tuple[int, float]]]) -> None:
+        points = []
+        for name, series in curves.items():
+            done = self.sent.get(name, 0)
+            points += [(name, value, step) for step, value in series[done:]]
+            self.sent[name] = len(series)
+        if points:
+            self.run.log_series(points)
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGINT reached a cell: its run ends KILLED, what it logged kept."""
+
+    def __init__(self, signum: int) -> None:
+        self.signal = signal.Signals(signum).name
+        super().__init__(f"stopped by {self.signal}")
+
+
+@contextmanager
+def signals_interrupt() -> Iterator[Callable[[], None]]:
+    """While inside, the first SIGTERM or SIGINT raises :class:`Interrupted` in the main thread,
+    so the code's ``finally`` blocks run (the run is ended, the collector's workers are shut down)
+    instead of the process dying where it stands; later ones are ignored until the context ends,
+    so the cleanup finishes. Calling the yielded ``hold()`` ignores them from then on (the
+    cleanup of a normal end). Elsewhere than the main thread: no change."""
+    stopping: list[bool] = []
+
+    def hold() -> None:
+        stopping.append(True)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield hold
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        if not stopping:
+            stopping.append(True)
+            raise Interrupted(signum)
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield hold
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def sqlite_path(uri: str) -> Path | None:
+    """The file of a ``sqlite:///`` tracking URI, else None (a server)."""
+    return Path(uri.removeprefix("sqlite:///")) if uri.startswith("sqlite:///") else None
+
+
+@contextmanager
+def store_lock(uri: str) -> Iterator[None]:
+    """An exclusive lock on a SQLite store (a ``.lock`` file beside it) for creating its schema
+    and its experiments: MLflow's own creation races (two new writers fail with
+    ``duplicate column name``; two creators of one experiment with a UNIQUE constraint). A
+    server serialises its writers itself: no lock."""
+    path = sqlite_path(uri)
+    if path is None:
+        yield
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "a") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+def artifact_root(uri: str, experiment: str) -> str | None:
+    """Where a new experiment of a SQLite store keeps its artifacts: beside the store
+    (``<store>-artifacts/<experiment>``), not in ``./mlruns`` of whatever folder the cell ran
+    in; None for a server (its own artifact root)."""
+    path = sqlite_path(uri)
+    if path is None:
+        return None
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in experiment)
+    return (path.resolve().parent / f"{path.stem}-artifacts" / safe).as_uri()
+
+
+def open_experiment(uri: str, experiment: str) -> tuple[MlflowClient, str]:
+    """A client of the store and the id of ``experiment``, creating both if need be, race-free
+    among the processes of one machine (:func:`store_lock`)."""
+    with store_lock(uri):
+        client = MlflowClient(tracking_uri=uri)
+        found = client.get_experiment_by_name(experiment)  # the first access creates the schema
+        if found is not None:
+            return client, found.experiment_id
+        return client, client.create_experiment(experiment, artifact_location=artifact_root(uri, experiment))
+
+
+def finished_run(uri: str, experiment: str, config_hash: str) -> Run | None:
+    """A FINISHED run of ``experiment`` whose ``config_hash`` tag is ``config_hash``, or None."""
+    client, exp_id = open_experiment(uri, experiment)
+    found = client.search_runs([exp_id], filter_string=f"tags.config_hash = '{config_hash}' and "
+                               "attributes.status = 'FINISHED'", max_results=1)
+    return found[0] if found else None
+
+
 @contextmanager
 def cell_run(uri: str, experiment: str, run_name: str) -> Iterator[CellRun]:
-    """Open one MLflow run; end it FINISHED, or FAILED with the error recorded, and re-raise."""
-    client = MlflowClient(tracking_uri=uri)
-    found = client.get_experiment_by_name(experiment)
-    exp_id = found.experiment_id if found is not None else client.create_experiment(experiment)
+    """Open one MLflow run; end it FINISHED, KILLED on SIGTERM or SIGINT (:class:`Interrupted`,
+    re-raised), or FAILED with the error recorded (re-raised). Its temporary artifact folder is
+    removed at the end."""
+    client, exp_id = open_experiment(uri, experiment)
     run = client.create_run(exp_id, run_name=run_name)
     cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id)
     status = "FAILED"
-    try:
-        yield cell
-        status = "FINISHED"
-    except BaseException as err:
-        _record_error(cell, err)
-        raise
-    finally:
-        client.set_terminated(cell.run_id, status)
+    with signals_interrupt() as hold:
+        try:
+            yield cell
+            status = "FINISHED"
+        except KeyboardInterrupt as err:
+            status = "KILLED"
+            _record_error(cell, err if isinstance(err, Interrupted) else Interrupted(signal.SIGINT))
+            raise
+        except BaseException as err:
+            _record_error(cell, err)
+            raise
+        finally:
+            hold()  # a signal now must not leave the run open
+            client.set_terminated(cell.run_id, status)
+            shutil.rmtree(cell.artifact_dir, ignore_errors=True)
 
 
 def _record_error(cell: CellRun, err: BaseException) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -24,7 +25,9 @@ def run_cli(tmp_path: Path, *overrides: str, multirun: bool = False) -> subproce
         f"hydra.sweep.dir={tmp_path}/multirun",
         *overrides,
     ]
-    return subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    (tmp_path / "tmp").mkdir(exist_ok=True)  # the cell's temporary files, to check they are removed
+    env = {**os.environ, "TMPDIR": str(tmp_path / "tmp")}
+    return subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
 
 
 def runs(tmp_path: Path) -> list:
@@ -60,6 +63,11 @@ def test_smoke_cell_leaves_a_finished_run_with_eval_reward(tmp_path):
     assert {"config.yaml", "design.json", "reward_curve.png"} <= artifacts
     assert "MLflow run" in proc.stdout and run.info.run_id in proc.stdout
     assert "force law" in proc.stdout  # the binding constraint is reported
+    # the artifacts live beside the store (not in ./mlruns of the working folder), and the
+    # run's temporary artifact folder is gone
+    assert run.info.artifact_uri.startswith((tmp_path / "mlflow-artifacts" / "test").as_uri())
+    assert not (tmp_path / "mlruns").exists()
+    assert not list((tmp_path / "tmp").glob("kgad-artifacts-*"))
 
 
 def test_refused_value_exits_nonzero_and_leaves_a_failed_run_with_the_error(tmp_path):

@@ -1,0 +1,99 @@
+"""Sweeps that lose nothing: a signal ends the cell's run KILLED with its streamed curves and no
+worker left behind; a rerun skips the FINISHED cells; writers starting together on a new store all
+record their runs."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+from mlflow.tracking import MlflowClient
+
+from kgad.tracking import store_lock
+
+SEEDS = (1, 2, 3, 4)
+
+
+def sweep(tmp_path: Path) -> subprocess.Popen[str]:
+    """4 cells of 4 batches each, collected by 2 worker processes."""
+    args = [sys.executable, "-m", "kgad.run", "-m", f"seed={','.join(map(str, SEEDS))}", "budget=smoke",
+            "budget.total_frames=512", "budget.train_workers=2", "sim.gif=false", "quiet=true",
+            f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep",
+            f"hydra.sweep.dir={tmp_path}/multirun"]
+    return subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def all_runs(tmp_path: Path) -> list:
+    if not (tmp_path / "mlflow.db").exists():
+        return []
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    with store_lock(uri):  # a reader's first access would race the cell's creation of the schema
+        client = MlflowClient(uri)
+        exp = client.get_experiment_by_name("sweep")
+        return [] if exp is None else client.search_runs([exp.experiment_id])
+
+
+@pytest.mark.slow
+def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finished_cells(tmp_path):
+    proc = sweep(tmp_path)
+    deadline = time.monotonic() + 300
+    while True:  # wait for cell 2 to be training, with curve points already in the store
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1][-3000:]
+        found = all_runs(tmp_path)
+        running = [r for r in found if r.info.status == "RUNNING"]
+        if any(r.info.status == "FINISHED" for r in found) and running and any(
+                m.startswith("train/") for m in running[0].data.metrics):
+            break
+        time.sleep(0.3)
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    assert len(workers) >= 2  # the collector's worker processes
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err[-3000:]
+    assert "stopped by SIGTERM" in err
+    _, alive = psutil.wait_procs(workers, timeout=30)
+    assert not alive, f"worker processes left running: {alive}"
+    first = {r.info.run_id: r for r in all_runs(tmp_path)}
+    killed = [r for r in first.values() if r.info.status == "KILLED"]
+    assert len(killed) == 1 and "SIGTERM" in killed[0].data.tags["error"]
+    assert any(m.startswith("train/") for m in killed[0].data.metrics)  # streamed before the signal
+    finished = {r.info.run_id for r in first.values() if r.info.status == "FINISHED"}
+
+    proc = sweep(tmp_path)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err[-3000:]
+    assert err.count("skipped: run") == len(finished)
+    final = all_runs(tmp_path)
+    assert not [r for r in final if r.info.status == "RUNNING"]
+    done = [r for r in final if r.info.status == "FINISHED"]
+    assert sorted(int(r.data.tags["seed"]) for r in done) == list(SEEDS)  # every cell FINISHED once
+    assert finished <= {r.info.run_id for r in done}  # the finished ones were kept, not redone
+
+
+WRITER = textwrap.dedent("""
+    import sys, time
+    from kgad.tracking import cell_run
+    time.sleep(max(0.0, float(sys.argv[2]) - time.time()))  # start together
+    with cell_run(sys.argv[1], "together", "writer") as run:
+        run.log_metrics({"x": 1.0})
+""")
+
+
+def test_four_writers_starting_together_on_a_new_store_all_record_their_runs(tmp_path):
+    uri = f"sqlite:///{tmp_path}/new.db"
+    start = f"{time.time() + 8:.3f}"  # after the four interpreters have imported mlflow
+    procs = [subprocess.Popen([sys.executable, "-c", WRITER, uri, start], stderr=subprocess.PIPE, text=True,
+                              env={**os.environ, "PYTHONWARNINGS": "ignore"}) for _ in range(4)]
+    errors = [p.communicate(timeout=120)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0] * 4, "\n".join(e[-1500:] for e in errors)
+    client = MlflowClient(uri)
+    (exp,) = [e for e in client.search_experiments() if e.name == "together"]
+    runs = client.search_runs([exp.experiment_id])
+    assert len(runs) == 4 and {r.info.status for r in runs} == {"FINISHED"}
