@@ -20,7 +20,7 @@ from mlflow.entities import Run
 from kgad import figures, kg, tracking
 from kgad.algos import EvalResult, TrainResult, evaluate, train
 from kgad.algos.evaluation import ZeroAction
-from kgad.config import MECHANISMS, Config, as_container, as_yaml
+from kgad.config import MECHANISMS, RESULT_INDEPENDENT, Config, as_container, as_yaml
 from kgad.design import Bound, GraspStrategy
 from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.grasp import ACTION_DIM
@@ -28,6 +28,7 @@ from kgad.envs.residual import residual_env
 from kgad.envs.task import DESIGN_CHECKS, TaskThresholds
 from kgad.kg.graph import graph_digest
 from kgad.resolve import Resolution, generic_bounds, resolve_design
+from kgad.sweep import PARENT_TAG
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -236,12 +237,6 @@ def tags_of(cfg: Config) -> dict[str, object]:
     }
 
 
-#: Config keys that do not change a cell's result, left out of its config_hash: where it is
-#: logged, whether it prints progress or skips a finished twin, the evaluation's processes (the
-#: same figures with any number), whether a GIF is recorded.
-RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif")
-
-
 def cell_identity(cfg: Config) -> dict[str, str]:
     """What makes a cell's result, as tags: ``git_commit`` (the code), ``graph_hash`` (the graph's
     state: recorded experience changes what a kg_prior=on cell resolves) and ``config_hash``, a
@@ -271,6 +266,8 @@ def run_cell(cfg: Config) -> CellOutcome:
     start = time.perf_counter()
     resolved_yaml = as_yaml(cfg)
     tags = {**tags_of(cfg), **cell_identity(cfg)}
+    if cfg.tracking.parent_run:
+        tags[PARENT_TAG] = cfg.tracking.parent_run
     run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"
     with tracking.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name) as run:
         run.set_tags(tags)

@@ -79,6 +79,12 @@ class DesignConfig:
     stroke: float | None = None  #: stroke S, maximum opening between the fingers [m].
 
 
+#: Config keys that do not change a cell's result, left out of its config_hash
+#: (kgad.cell.cell_identity) and never splitting a table's rows (kgad.tables): where it is logged,
+#: whether it prints progress or skips a finished twin, the evaluation's processes (the same
+#: figures with any number), whether a GIF is recorded.
+RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif")
+
 #: The knowledge mechanisms a cell can switch (``kg_prior.<name>``), in their tag order.
 MECHANISMS: tuple[str, ...] = ("bounds", "fixed", "reward", "action_prior")
 
@@ -157,6 +163,9 @@ class TrackingConfig:
 
     uri: str = "sqlite:///mlflow.db"  #: MLflow tracking URI (SQLite file by default; a server URL for several machines).
     experiment: str = "kgad"  #: MLflow experiment name.
+    #: the parent run of the sweep this cell belongs to (set by kgad.run from the sweep's folder;
+    #: kgad.sweep), or null.
+    parent_run: str | None = None
 
 
 @dataclass

@@ -22,6 +22,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
+import kgad.sweep
 from kgad.config import CONF_DIR, ConfigError, register_configs, typed
 
 register_configs()
@@ -41,10 +42,15 @@ def main(cfg: DictConfig) -> float:
     from kgad.resolve import DesignError
     from kgad.tracking import Interrupted
 
+    hydra_cfg = HydraConfig.get()
     cell_cfg.resume = sweep if cell_cfg.resume is None else cell_cfg.resume
+    if sweep:
+        cell_cfg.tracking.parent_run = kgad.sweep.parent_of(hydra_cfg.sweep.dir)
     if cell_cfg.resume and (twin := finished_twin(cell_cfg)) is not None:
         print(f"kgad.run: skipped: run {twin.info.run_id} of experiment '{cell_cfg.tracking.experiment}' already "
               f"FINISHED this cell (same config_hash; resume=false redoes it)", file=sys.stderr)
+        if sweep:
+            kgad.sweep.count_skipped(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, int(hydra_cfg.job.num))
         return float(twin.data.metrics.get("eval/avg_reward", float("nan")))
     try:
         return run_cell(cell_cfg).eval.avg_reward
@@ -52,6 +58,8 @@ def main(cfg: DictConfig) -> float:
         refuse(err, sweep)
     except Interrupted as err:
         print(f"kgad.run: {err}: the cell's run ends KILLED with what it logged", file=sys.stderr)
+        if sweep:
+            kgad.sweep.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
         sys.exit(128 + signal.Signals[err.signal].value)
 
 

@@ -19,6 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from kgad.config import RESULT_INDEPENDENT
+from kgad.sweep import SWEEP_TAG
+
 #: The tags that make a row: cells that differ only in their seed are replicates.
 GROUP_TAGS: tuple[str, ...] = ("task", "algo", "kg_prior", "mechanisms", "budget", "parameter", "value")
 #: The metrics of a row (mean and standard deviation over its seeds), with their column titles.
@@ -75,7 +78,8 @@ def rows(uri: str, experiment: str) -> list[Row]:
     found = client.get_experiment_by_name(experiment)
     if found is None:
         raise SystemExit(f"kgad.tables: no experiment {experiment!r} in {uri}")
-    found_runs = client.search_runs([found.experiment_id], max_results=50_000)
+    found_runs = [r for r in client.search_runs([found.experiment_id], max_results=50_000)
+                  if SWEEP_TAG not in r.data.tags]  # a sweep's parent run is no cell
     split = split_params(found_runs)
     names = (*GROUP_TAGS, *split)
     groups: dict[tuple[str, ...], list] = {}
@@ -101,8 +105,13 @@ def rows(uri: str, experiment: str) -> list[Row]:
     return out
 
 
-#: Parameters that never split a group: the seed makes replicates.
-REPLICATE_PARAMS: frozenset[str] = frozenset({"seed"})
+#: Parameters that never split a group: the seed makes replicates, and what does not change a
+#: cell's result (kgad.config.RESULT_INDEPENDENT, a key or any key below it).
+REPLICATE_PARAMS: tuple[str, ...] = ("seed", *RESULT_INDEPENDENT)
+
+
+def _replicate(name: str) -> bool:
+    return any(name == key or name.startswith(key + ".") for key in REPLICATE_PARAMS)
 
 
 def split_params(runs: list) -> list[str]:
@@ -115,8 +124,8 @@ def split_params(runs: list) -> list[str]:
         by_tags.setdefault(tuple(run.data.tags.get(t, "") for t in GROUP_TAGS), []).append(run)
     split: set[str] = set()
     for group in by_tags.values():
-        for name in set().union(*(r.data.params for r in group)) - REPLICATE_PARAMS:
-            if len({r.data.params.get(name, "") for r in group}) > 1:
+        for name in set().union(*(r.data.params for r in group)):
+            if not _replicate(name) and len({r.data.params.get(name, "") for r in group}) > 1:
                 split.add(name)
     return sorted(split)
 

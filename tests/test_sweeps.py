@@ -16,6 +16,7 @@ import psutil
 import pytest
 from mlflow.tracking import MlflowClient
 
+from kgad.sweep import PARENT_TAG, SWEEP_TAG
 from kgad.tracking import store_lock
 
 SEEDS = (1, 2, 3, 4)
@@ -30,14 +31,16 @@ def sweep(tmp_path: Path) -> subprocess.Popen[str]:
     return subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
-def all_runs(tmp_path: Path) -> list:
+def all_runs(tmp_path: Path, parents: bool = False) -> list:
+    """The cells' runs (``parents``: the sweeps' parent runs instead)."""
     if not (tmp_path / "mlflow.db").exists():
         return []
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     with store_lock(uri):  # a reader's first access would race the cell's creation of the schema
         client = MlflowClient(uri)
         exp = client.get_experiment_by_name("sweep")
-        return [] if exp is None else client.search_runs([exp.experiment_id])
+        found = [] if exp is None else client.search_runs([exp.experiment_id])
+    return [r for r in found if (SWEEP_TAG in r.data.tags) == parents]
 
 
 @pytest.mark.slow
@@ -75,6 +78,14 @@ def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finis
     done = [r for r in final if r.info.status == "FINISHED"]
     assert sorted(int(r.data.tags["seed"]) for r in done) == list(SEEDS)  # every cell FINISHED once
     assert finished <= {r.info.run_id for r in done}  # the finished ones were kept, not redone
+    # each sweep has its parent run: the stopped one KILLED, the resumed one FINISHED, holding
+    # the cells it ran as children and counting the skipped ones as done
+    stopped, resumed = sorted(all_runs(tmp_path, parents=True), key=lambda r: r.info.start_time)
+    assert (stopped.info.status, resumed.info.status) == ("KILLED", "FINISHED")
+    assert resumed.data.tags["cells"] == str(len(SEEDS)) and resumed.data.metrics["sweep/done"] == len(SEEDS)
+    children = [r for r in final if r.data.tags.get(PARENT_TAG) == resumed.info.run_id]
+    assert len(children) == len(SEEDS) - len(finished)
+    assert f"sweep ended: {len(SEEDS)}/{len(SEEDS)} cells done" in err
 
 
 WRITER = textwrap.dedent("""

@@ -1,0 +1,143 @@
+"""The parent MLflow run of a sweep (``python -m kgad.run -m ...``), as a Hydra callback.
+
+:class:`SweepRun` opens one run per multirun in the cells' experiment before any cell starts. It
+holds the sweep's overrides and its cell count, and the cells' runs link to it
+(``mlflow.parentRunId``, so the MLflow UI nests them under it). After each cell it counts the
+sweep's cells that ended (FINISHED, FAILED, KILLED, or skipped because an earlier run FINISHED
+them), prints ``sweep: done/total cells, ETA``, and logs the progress on the parent run. At the
+end the parent run ends FINISHED if every cell finished, else FAILED; a signal that stops the
+sweep ends it KILLED (:func:`end_parent`).
+
+The progress is read from the tracking store, not from the callback's memory, so it is right
+whichever launcher runs the cells and in whatever process.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+#: The file in a sweep's folder that names its parent run (read by the cells: :func:`parent_of`).
+PARENT_FILE = "kgad_sweep_run.txt"
+#: The tag with which a run marks its parent (MLflow's own: the UI nests the children).
+PARENT_TAG = "mlflow.parentRunId"
+#: The tag that marks a sweep's parent run (tables and write-back skip it: it is no cell).
+SWEEP_TAG = "kgad.sweep"
+#: The parent run's metric with one point per cell skipped by resume (its step: the job number).
+SKIPPED_METRIC = "sweep/skipped_cell"
+
+
+def sweep_cells(config: DictConfig) -> list[list[str]]:
+    """The overrides of every cell of the multirun, as Hydra's basic sweeper expands them (the
+    sweeper's params first, then the command line's, which win)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    params = OmegaConf.select(config, "hydra.sweeper.params", default=None) or {}
+    texts = [f"{k}={v}" for k, v in params.items()] + list(config.hydra.overrides.task)
+    overrides = OverridesParser.create().parse_overrides(texts)
+    return [cell for batch in BasicSweeper.split_arguments(overrides, None) for cell in batch]
+
+
+def parent_of(sweep_dir: str | Path) -> str | None:
+    """The parent run id of the sweep whose folder is ``sweep_dir``, or None."""
+    path = Path(sweep_dir) / PARENT_FILE
+    return path.read_text().strip() if path.is_file() else None
+
+
+class SweepRun(Callback):
+    """See the module docstring. Registered in ``conf/config.yaml`` (``hydra.callbacks``)."""
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from kgad import tracking
+
+        uri, experiment = config.tracking.uri, config.tracking.experiment
+        cells = sweep_cells(config)
+        client, exp_id = tracking.open_experiment(uri, experiment)
+        run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
+            SWEEP_TAG: "true", "sweep_dir": str(Path(config.hydra.sweep.dir).resolve()),
+            "overrides": " ".join(config.hydra.overrides.task), "cells": str(len(cells)),
+        })
+        client.log_text(run.info.run_id, "\n".join(" ".join(c) for c in cells) + "\n", "cells.txt")
+        client.log_text(run.info.run_id, OmegaConf.to_yaml(config.hydra.sweeper), "sweeper.yaml")
+        sweep_dir = Path(config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        (sweep_dir / PARENT_FILE).write_text(run.info.run_id + "\n")
+        print(f"sweep: {len(cells)} cells; parent run {run.info.run_id} in {uri} (experiment '{experiment}')",
+              file=sys.stderr, flush=True)
+
+    def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
+        progress(config.hydra.sweep.dir, config.tracking.uri, final=False)
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        progress(config.hydra.sweep.dir, config.tracking.uri, final=True)
+
+
+def _parent(sweep_dir: str | Path, uri: str) -> tuple[Any, str, Any] | None:
+    """(client, parent run id, parent run) of the sweep in ``sweep_dir``, or None."""
+    from mlflow.tracking import MlflowClient
+
+    parent = parent_of(sweep_dir)
+    if parent is None:
+        return None
+    client = MlflowClient(tracking_uri=uri)
+    return client, parent, client.get_run(parent)
+
+
+def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
+    """Count the sweep's ended cells in the store; print and log done/total and the ETA; at the
+    end (``final``), end the parent run FINISHED or FAILED."""
+    found = _parent(sweep_dir, uri)
+    if found is None:
+        return
+    client, parent, run = found
+    total = int(run.data.tags.get("cells", "0"))
+    children = client.search_runs([run.info.experiment_id], filter_string=f"tags.`{PARENT_TAG}` = '{parent}'",
+                                  max_results=50_000)
+    status = [c.info.status for c in children]
+    ended = sum(s in ("FINISHED", "FAILED", "KILLED") for s in status)
+    skipped = len({m.step for m in client.get_metric_history(parent, SKIPPED_METRIC)})
+    done = min(total, ended + skipped)
+    elapsed = time.time() - run.info.start_time / 1000
+    eta = elapsed / done * (total - done) if done else float("nan")
+    client.log_batch(parent, metrics=[
+        _metric("sweep/done", done), _metric("sweep/finished", status.count("FINISHED")),
+        _metric("sweep/failed", status.count("FAILED") + status.count("KILLED")), _metric("sweep/total", total),
+    ])
+    eta_text = f", ETA {eta / 60:.1f} min" if done and done < total else ""
+    print(f"sweep{' ended' if final else ''}: {done}/{total} cells done ({status.count('FINISHED')} finished now, {skipped} skipped as "
+          f"finished before, {status.count('FAILED') + status.count('KILLED')} failed){eta_text}",
+          file=sys.stderr, flush=True)
+    if final:
+        ok = status.count("FINISHED") + skipped >= total
+        client.set_terminated(parent, "FINISHED" if ok else "FAILED")
+
+
+def count_skipped(sweep_dir: str | Path, uri: str, job: int) -> None:
+    """A cell skipped by resume counts as done on the parent run (it has no run of its own here):
+    one point of ``sweep/skipped_cell`` at the cell's job number (append-only: race-free under
+    parallel launchers)."""
+    found = _parent(sweep_dir, uri)
+    if found is not None:
+        client, parent, _ = found
+        client.log_batch(parent, metrics=[_metric(SKIPPED_METRIC, 1.0, step=job)])
+
+
+def end_parent(sweep_dir: str | Path, uri: str, status: str) -> None:
+    """End the parent run of the sweep in ``sweep_dir`` with ``status`` (KILLED on a signal)."""
+    from mlflow.tracking import MlflowClient
+
+    parent = parent_of(sweep_dir)
+    if parent is not None:
+        MlflowClient(tracking_uri=uri).set_terminated(parent, status)
+
+
+def _metric(name: str, value: float, step: int = 0) -> Any:
+    from mlflow.entities import Metric
+
+    return Metric(name, float(value), int(time.time() * 1000), step)
