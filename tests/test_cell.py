@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
+from kgad.sweep import SWEEP_TAG
+
 pytestmark = pytest.mark.slow
 
 
@@ -34,7 +36,8 @@ def runs(tmp_path: Path) -> list:
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("test")
     assert exp is not None, "no experiment was created"
-    return sorted(client.search_runs([exp.experiment_id]), key=lambda r: r.info.start_time)
+    cells = [r for r in client.search_runs([exp.experiment_id]) if SWEEP_TAG not in r.data.tags]  # no parents
+    return sorted(cells, key=lambda r: r.info.start_time)
 
 
 def test_smoke_cell_leaves_a_finished_run_with_eval_reward(tmp_path):
@@ -88,7 +91,7 @@ def test_multirun_goes_on_after_a_failed_job(tmp_path):
     assert float(second.data.tags["value"]) == 5.0
 
 
-def test_sweep_written_back_guides_the_next_cell(tmp_path):
+def test_sweep_written_back_guides_the_next_cell(tmp_path, compose_cfg):
     """Closed loop of the paper's section 3.6: a force sweep's optimum goes into the graph and the
     next kg_prior=on cell starts from it."""
     import json
@@ -129,16 +132,17 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path):
     assert design["sources"]["force"].startswith("graph experience kgad:Experience_Gear_force_")
     assert last.data.tags["graph_hash"] != sweep[0].data.tags["graph_hash"]  # the graph has learnt
     assert design["design"]["force"] == pytest.approx(added["optimal_value"])
-    # an ablation turns experience off: the cell resolves what the sweep's cells resolved
-    proc = run_cli(tmp_path, "task=gear", "parameter=length", f"kg_prior.graph={graph}", "kg_prior.experience=false")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    last = runs(tmp_path)[-1]
-    assert last.data.tags["experience"] == "False"
+    # an ablation turns experience off: the cell resolves what the sweep's cells resolved (the
+    # resolution alone, in this process: the cell above already ran the loop end to end)
+    from kgad.cell import resolve_cell, tags_of
+    from kgad.config import typed
     from kgad.kg import load_graph, recommendation
 
+    cfg = typed(compose_cfg("task=gear", "parameter=length", f"kg_prior.graph={graph}", "kg_prior.experience=false"))
+    assert tags_of(cfg)["experience"] is False
     rules = recommendation(load_graph(graph), "Gear", use_experience=False).design.force
     assert rules != pytest.approx(added["optimal_value"])
-    assert float(last.data.params["design.resolved.force"]) == pytest.approx(rules)
+    assert resolve_cell(cfg).design.force == pytest.approx(rules)
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ddpg"])

@@ -51,11 +51,12 @@ def test_each_learner_drives_the_point_mass_to_its_target(name):
     assert all(0.0 <= v <= 1.0 for _, v in result.curves["train/success_rate"])
 
 
-@pytest.mark.parametrize("name", ["ppo", "td3"])
+@pytest.mark.parametrize("name", ["td3"])
 def test_two_collection_workers_learn_with_the_weights_they_are_sent(name):
     """Frames collected by 2 worker processes: the policy still learns, and the workers act with
     the learner's new weights (their last batch's episodes end near the target, which a worker
-    that kept the initial weights would not do)."""
+    that kept the initial weights would not do). PPO with 2 workers: tests/test_normalize.py,
+    where the workers must also act with the learner's normalisation statistics."""
     overrides, frames, batch = SETUPS[name]
     result = train(PointMass, {"name": name, **overrides}, total_frames=frames, frames_per_batch=batch, seed=0,
                    workers=2, progress=False)

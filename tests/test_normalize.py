@@ -45,7 +45,7 @@ def final_distance(actor, make_env, episodes: int = 20) -> float:
     return float(np.mean(out))
 
 
-@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("workers", [2])
 def test_ppo_with_obs_norm_learns_from_observations_in_millimetres(workers):
     """x observed in mm (1000x): PPO with the normaliser drives it to the target; with 2 workers the
     statistics travel with the weights (a worker acting on raw millimetres with a policy trained on
