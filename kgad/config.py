@@ -96,7 +96,8 @@ class KGPriorConfig:
     name: str = MISSING  #: "on" or "off" (tag `kg_prior`; a mechanism set alone keeps the option's name).
     #: mechanism `bounds`: every parameter's feasible range from the graph's rules, given the
     #: others (the swept one's bins lie in it, the others are checked against it); else the
-    #: generic ranges of conf `generic`.
+    #: generic ranges of conf `generic`. Alone (without `fixed`), a generic default outside its
+    #: graph range is moved to the range's nearest end (kgad.resolve.project_defaults).
     bounds: bool = MISSING
     #: mechanism `fixed`: the other parameters from the graph's recommendation (else the generic defaults).
     fixed: bool = MISSING

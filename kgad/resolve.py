@@ -3,14 +3,16 @@
 Two knowledge mechanisms act here, each switched alone (``kg_prior.bounds``, ``kg_prior.fixed``):
 *fixed*: the graph recommends every parameter's value (else the generic defaults of
 ``conf/config.yaml``); *bounds*: the graph's rules give each parameter's feasible range given the
-others (else the generic ranges). kg_prior=on sets both, kg_prior=off neither.
+others (else the generic ranges); with *bounds* alone, a generic default outside its graph range
+is moved to the range's nearest end (:func:`project_defaults`). kg_prior=on sets both,
+kg_prior=off neither.
 ``design.*`` pins a value; ``parameter.value`` or ``parameter.bin`` places the swept one.
 Every value is checked against its feasible range; a refused value names the range and the constraint.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from kgad import kg
@@ -125,6 +127,14 @@ def resolve_design(
     def ranges(d: Design) -> dict[str, Bound]:
         return kg.design_bounds(graph, task, d) if kg_bounds else generic_bounds(generic or {}, d)
 
+    if kg_bounds and not kg_fixed:
+        # bounds alone: the generic defaults are moved into the graph's feasible ranges (a value
+        # the graph's rules forbid is not simulated as if nobody knew); pins and the swept
+        # value or bin are the user's and are checked, never moved
+        placed = {swept} if value is not None or bin is not None else set()
+        design = project_defaults(design, sources, ranges, [p for p in PARAMETERS if sources[p] == "default"
+                                                            and p not in placed])
+
     # Place the swept parameter within its range given the others.
     swept_range = ranges(design)[swept]
     if value is not None:
@@ -147,6 +157,30 @@ def resolve_design(
             _check(bounds[name], getattr(design, name), key=f"design.{name}" if name in pins else "")
     facts = kg.gripper_facts(graph, task)
     return Resolution(design=design, sources=sources, bounds=bounds, swept=swept, spec=obj, facts=facts)
+
+
+#: Passes of :func:`project_defaults` (each parameter's range depends on the others).
+PROJECTION_PASSES = 4
+
+
+def project_defaults(
+    design: Design, sources: dict[str, str], ranges: Callable[[Design], dict[str, Bound]], names: list[str]
+) -> Design:
+    """``design`` with each of ``names`` clipped into its feasible range given the others, in
+    turn, until nothing moves (at most :data:`PROJECTION_PASSES` passes); ``sources`` records each
+    move. An empty range is left for the check to refuse."""
+    for _ in range(PROJECTION_PASSES):
+        moved = False
+        for name in names:
+            bound, old = ranges(design)[name], getattr(design, name)
+            if bound.empty or bound.lower <= old <= bound.upper:
+                continue
+            end, why = (bound.lower, bound.lower_constraint) if old < bound.lower else (bound.upper, bound.upper_constraint)
+            design, moved = design.replace(**{name: end}), True
+            sources[name] = f"default {old:.6g} moved into the graph's range ({why})"
+        if not moved:
+            break
+    return design
 
 
 def violations(res: Resolution) -> list[str]:

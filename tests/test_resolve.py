@@ -85,3 +85,18 @@ def test_mechanism_bounds_alone_takes_the_graphs_range_around_the_generic_values
     full = resolve_design(task="Cube", swept="force", bin=0)
     assert b.lower != pytest.approx(full.bounds["force"].lower)
     assert res.design.force == pytest.approx(b.lower + 0.05 * (b.upper - b.lower))
+
+
+def test_mechanism_bounds_alone_moves_a_generic_default_the_graph_forbids_into_its_range():
+    """The cube's generic 20 N cannot hold it by the force law at the generic friction: with
+    bounds alone the default moves to the force law's lower end (no refusal, no infeasible
+    simulation); a value the user pins is checked, never moved."""
+    res = resolve_design(task="Cube", swept="length", kg_bounds=True, kg_fixed=False, generic=GENERIC)
+    law = res.bounds["force"]
+    assert "ForceLaw" in law.lower_constraint and law.lower > 20.0
+    assert res.design.force == pytest.approx(law.lower)
+    assert res.sources["force"].startswith("default 20 moved into the graph's range")
+    assert res.design.friction == 0.8 and res.sources["friction"] == "default"  # inside its range: kept
+    with pytest.raises(DesignError, match=r"design.force: force=20 N is below the feasible range"):
+        resolve_design(task="Cube", swept="length", kg_bounds=True, kg_fixed=False, generic=GENERIC,
+                       pinned={"force": 20.0})
