@@ -13,6 +13,7 @@ has a FINISHED run in its experiment is skipped.
 
 from __future__ import annotations
 
+import multiprocessing
 import signal
 import sys
 from typing import NoReturn
@@ -43,6 +44,9 @@ def main(cfg: DictConfig) -> float:
     from kgad.tracking import Interrupted
 
     hydra_cfg = HydraConfig.get()
+    if sweep and kgad.sweep.stopping(hydra_cfg.sweep.dir):
+        print("kgad.run: not started: a signal is stopping the sweep", file=sys.stderr)
+        return float("nan")
     cell_cfg.resume = sweep if cell_cfg.resume is None else cell_cfg.resume
     if sweep:
         cell_cfg.tracking.parent_run = kgad.sweep.parent_of(hydra_cfg.sweep.dir)
@@ -58,6 +62,8 @@ def main(cfg: DictConfig) -> float:
         refuse(err, sweep)
     except Interrupted as err:
         print(f"kgad.run: {err}: the cell's run ends KILLED with what it logged", file=sys.stderr)
+        if multiprocessing.parent_process() is not None:
+            return float("nan")  # a launcher's worker: the sweep's main process is stopping the sweep
         if sweep:
             kgad.sweep.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
         sys.exit(128 + signal.Signals[err.signal].value)

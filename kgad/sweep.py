@@ -14,7 +14,11 @@ whichever launcher runs the cells and in whatever process.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -24,6 +28,8 @@ from omegaconf import DictConfig, OmegaConf
 
 #: The file in a sweep's folder that names its parent run (read by the cells: :func:`parent_of`).
 PARENT_FILE = "kgad_sweep_run.txt"
+#: The file in a sweep's folder that says a signal is stopping it (:func:`stopping`).
+STOP_FILE = "kgad_sweep_stopping.txt"
 #: The tag with which a run marks its parent (MLflow's own: the UI nests the children).
 PARENT_TAG = "mlflow.parentRunId"
 #: The tag that marks a sweep's parent run (tables and write-back skip it: it is no cell).
@@ -68,14 +74,90 @@ class SweepRun(Callback):
         sweep_dir = Path(config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         (sweep_dir / PARENT_FILE).write_text(run.info.run_id + "\n")
+        (sweep_dir / STOP_FILE).unlink(missing_ok=True)  # a rerun in the folder of a stopped sweep
         print(f"sweep: {len(cells)} cells; parent run {run.info.run_id} in {uri} (experiment '{experiment}')",
               file=sys.stderr, flush=True)
+        forward_signals(sweep_dir, uri)
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         progress(config.hydra.sweep.dir, config.tracking.uri, final=False)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         progress(config.hydra.sweep.dir, config.tracking.uri, final=True)
+
+
+#: Seconds the sweep's main process waits for its launcher's workers to end their cells' runs.
+WORKER_GRACE_S = 60.0
+
+
+def forward_signals(sweep_dir: str | Path, uri: str) -> None:
+    """In the sweep's main process: on SIGTERM or SIGINT, stop the sweep without losing a run.
+
+    With the basic launcher the cell in progress handles the signal itself (its handler replaces
+    this one meanwhile: kgad.tracking.cell_run). With joblib's the cells run in worker processes,
+    out of reach of a signal sent here: this handler marks the sweep as stopping (a file in its
+    folder, so no further cell starts: :func:`stopping`), passes the signal on to the workers,
+    whose cells end their runs KILLED, waits until none of the sweep's runs is RUNNING (at most
+    :data:`WORKER_GRACE_S`), ends the parent run KILLED, ends what is left of the workers and
+    exits with 128 + the signal's number."""
+    import psutil
+
+    def stop(signum: int, frame: object) -> None:
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, signal.SIG_IGN)  # once
+        (Path(sweep_dir) / STOP_FILE).write_text(f"{signal.Signals(signum).name}\n")
+        # the launcher's workers; not the resource trackers (they ignore signals, and clean up
+        # shared memory once the workers are gone)
+        workers = [c for c in psutil.Process().children() if not _is_tracker(c)]
+        for proc in workers:
+            with contextlib.suppress(psutil.Error):
+                proc.send_signal(signum)
+        deadline = time.monotonic() + WORKER_GRACE_S
+        while time.monotonic() < deadline and _running_cells(sweep_dir, uri):
+            time.sleep(0.5)
+        end_parent(sweep_dir, uri, "KILLED")
+        print(f"sweep: stopped by {signal.Signals(signum).name}; its parent run ends KILLED", file=sys.stderr,
+              flush=True)
+        for proc in [d for w in workers for d in _descendants(w)] + workers:
+            with contextlib.suppress(psutil.Error):
+                proc.kill()
+        os._exit(128 + signum)  # the launcher's pool is gone: nothing left to unwind
+
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, stop)
+
+
+def stopping(sweep_dir: str | Path) -> bool:
+    """Whether the sweep in ``sweep_dir`` is being stopped by a signal (no cell may start)."""
+    return (Path(sweep_dir) / STOP_FILE).is_file()
+
+
+def _running_cells(sweep_dir: str | Path, uri: str) -> int:
+    found = _parent(sweep_dir, uri)
+    if found is None:
+        return 0
+    client, parent, run = found
+    return len(client.search_runs([run.info.experiment_id], filter_string=f"tags.`{PARENT_TAG}` = '{parent}' "
+                                  "and attributes.status = 'RUNNING'"))
+
+
+def _descendants(proc: Any) -> list[Any]:
+    import psutil
+
+    try:
+        return list(proc.children(recursive=True))
+    except psutil.Error:
+        return []
+
+
+def _is_tracker(proc: Any) -> bool:
+    import psutil
+
+    try:
+        return any("resource_tracker" in part for part in proc.cmdline())
+    except psutil.Error:
+        return False
 
 
 def _parent(sweep_dir: str | Path, uri: str) -> tuple[Any, str, Any] | None:

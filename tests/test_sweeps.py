@@ -22,12 +22,17 @@ from kgad.tracking import store_lock
 SEEDS = (1, 2, 3, 4)
 
 
-def sweep(tmp_path: Path) -> subprocess.Popen[str]:
+#: The launchers a sweep is stopped and resumed under: Hydra's basic one (the cells in this
+#: process, one after the other) and joblib's (two cells at a time in worker processes).
+LAUNCHERS = {"basic": [], "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]}
+
+
+def sweep(tmp_path: Path, launcher: str = "basic") -> subprocess.Popen[str]:
     """4 cells of 4 batches each, collected by 2 worker processes."""
     args = [sys.executable, "-m", "kgad.run", "-m", f"seed={','.join(map(str, SEEDS))}", "budget=smoke",
             "budget.total_frames=512", "budget.train_workers=2", "sim.gif=false", "quiet=true",
             f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep",
-            f"hydra.sweep.dir={tmp_path}/multirun"]
+            f"hydra.sweep.dir={tmp_path}/multirun", *LAUNCHERS[launcher]]
     return subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
@@ -44,8 +49,9 @@ def all_runs(tmp_path: Path, parents: bool = False) -> list:
 
 
 @pytest.mark.slow
-def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finished_cells(tmp_path):
-    proc = sweep(tmp_path)
+@pytest.mark.parametrize("launcher", sorted(LAUNCHERS))
+def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finished_cells(tmp_path, launcher):
+    proc = sweep(tmp_path, launcher)
     deadline = time.monotonic() + 300
     while True:  # wait for cell 2 to be training, with curve points already in the store
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1][-3000:]
@@ -56,7 +62,7 @@ def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finis
             break
         time.sleep(0.3)
     workers = psutil.Process(proc.pid).children(recursive=True)
-    assert len(workers) >= 2  # the collector's worker processes
+    assert len(workers) >= 2  # the collector's worker processes (and the launcher's)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM, err[-3000:]
@@ -64,12 +70,14 @@ def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finis
     _, alive = psutil.wait_procs(workers, timeout=30)
     assert not alive, f"worker processes left running: {alive}"
     first = {r.info.run_id: r for r in all_runs(tmp_path)}
+    assert not [r for r in first.values() if r.info.status == "RUNNING"]
     killed = [r for r in first.values() if r.info.status == "KILLED"]
-    assert len(killed) == 1 and "SIGTERM" in killed[0].data.tags["error"]
-    assert any(m.startswith("train/") for m in killed[0].data.metrics)  # streamed before the signal
+    assert 1 <= len(killed) <= (1 if launcher == "basic" else 2)  # the cells in progress
+    assert all("SIGTERM" in r.data.tags["error"] for r in killed)
+    assert any(m.startswith("train/") for r in killed for m in r.data.metrics)  # streamed before the signal
     finished = {r.info.run_id for r in first.values() if r.info.status == "FINISHED"}
 
-    proc = sweep(tmp_path)
+    proc = sweep(tmp_path, launcher)
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err[-3000:]
     assert err.count("skipped: run") == len(finished)

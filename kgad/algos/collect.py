@@ -22,6 +22,7 @@ the TensorDict: :class:`PhysicsClock` turns it into seconds per batch. The train
 
 from __future__ import annotations
 
+import multiprocessing
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -126,6 +127,19 @@ def collection_policy(sampler: nn.Module) -> TensorDictModule:
     return TensorDictModule(sampler, in_keys=["observation"], out_keys=["action"])
 
 
+#: Start methods of the standard library's multiprocessing (TorchRL's workers need one of them).
+STANDARD_START_METHODS = ("spawn", "fork", "forkserver")
+
+
+def standard_start_method() -> None:
+    """Inside a worker of joblib's loky launcher, multiprocessing's default start method is
+    loky's own, whose process class TorchRL's worker processes are not: they fail to start
+    (``'_ProcessNoWarn' object has no attribute 'env'``). Set it back to spawn there; elsewhere
+    leave it."""
+    if multiprocessing.get_start_method(allow_none=True) not in (None, *STANDARD_START_METHODS):
+        multiprocessing.set_start_method("spawn", force=True)
+
+
 def make_collector(
     env_factory: TorchRLEnv,
     policy: TensorDictModule,
@@ -158,6 +172,7 @@ def make_collector(
     else:
         if env is not None:
             env.close()
+        standard_start_method()
         collector = MultiSyncCollector([env_factory] * workers, policy, cat_results="stack",
                                        num_threads=torch.get_num_threads(), num_sub_threads=1, **common)
     collector.set_seed(seed)
