@@ -255,17 +255,20 @@ def cell_identity(cfg: Config) -> dict[str, str]:
     return {**identity, "config_hash": tracking.config_hash(text)}
 
 
-def finished_twin(cfg: Config) -> Run | None:
-    """A FINISHED run of this cell (same config_hash) in its experiment, or None."""
-    return tracking.finished_run(cfg.tracking.uri, cfg.tracking.experiment, cell_identity(cfg)["config_hash"])
+def finished_twin(cfg: Config, identity: dict[str, str] | None = None) -> Run | None:
+    """A FINISHED run of this cell (same config_hash; ``identity`` is :func:`cell_identity`'s,
+    computed here if not given) in its experiment, or None."""
+    identity = identity or cell_identity(cfg)
+    return tracking.finished_run(cfg.tracking.uri, cfg.tracking.experiment, identity["config_hash"])
 
 
-def run_cell(cfg: Config) -> CellOutcome:
+def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome:
     """Run one cell end to end inside one MLflow run (FAILED, with the error, if anything raises;
-    KILLED by SIGTERM or SIGINT), its training curves streamed to the run batch by batch."""
+    KILLED by SIGTERM or SIGINT), its training curves streamed to the run batch by batch.
+    ``identity``: :func:`cell_identity`'s tags, computed here if not given."""
     start = time.perf_counter()
     resolved_yaml = as_yaml(cfg)
-    tags = {**tags_of(cfg), **cell_identity(cfg)}
+    tags = {**tags_of(cfg), **(identity or cell_identity(cfg))}
     if cfg.tracking.parent_run:
         tags[PARENT_TAG] = cfg.tracking.parent_run
     run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"

@@ -215,6 +215,15 @@ def _positive_ints(prefix: str, obj: object, names: tuple[str, ...], least: int 
             raise _refuse(f"{prefix}.{name}", value, f"it must be an integer >= {least}")
 
 
+def check_workers(frames_per_batch: int, workers: int) -> None:
+    """Refuse a collection that cannot split a batch evenly among its worker processes."""
+    if workers < 1:
+        raise _refuse("budget.train_workers", workers, "it must be an integer >= 1")
+    if frames_per_batch % workers:
+        raise _refuse("budget.frames_per_batch", frames_per_batch,
+                      f"it must be a multiple of budget.train_workers={workers} (each collects an equal share)")
+
+
 def check(cfg: Config) -> None:
     """Refuse a config value that cannot work, naming its key (:class:`ConfigError`); what needs
     the graph (a value outside its feasible range) is checked when the cell's design is resolved."""
@@ -225,9 +234,7 @@ def check(cfg: Config) -> None:
     if b.total_frames < b.frames_per_batch:
         raise _refuse("budget.total_frames", b.total_frames,
                       f"it must be at least budget.frames_per_batch={b.frames_per_batch} (one batch, one update)")
-    if b.frames_per_batch % b.train_workers:
-        raise _refuse("budget.frames_per_batch", b.frames_per_batch,
-                      f"it must be a multiple of budget.train_workers={b.train_workers} (each collects an equal share)")
+    check_workers(b.frames_per_batch, b.train_workers)
     if not 0 <= cfg.seed < SEED_LIMIT:
         raise _refuse("seed", cfg.seed, f"it must be an integer in [0, {SEED_LIMIT})")
     prm = cfg.parameter

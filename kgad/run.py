@@ -39,7 +39,7 @@ def main(cfg: DictConfig) -> float:
         cell_cfg = typed(cfg)  # before the heavy imports: a refusal costs no time
     except ConfigError as err:
         refuse(err, sweep)
-    from kgad.cell import finished_twin, run_cell
+    from kgad.cell import cell_identity, finished_twin, run_cell
     from kgad.resolve import DesignError
     from kgad.tracking import Interrupted
 
@@ -50,14 +50,15 @@ def main(cfg: DictConfig) -> float:
     cell_cfg.resume = sweep if cell_cfg.resume is None else cell_cfg.resume
     if sweep:
         cell_cfg.tracking.parent_run = kgad.sweep.parent_of(hydra_cfg.sweep.dir)
-    if cell_cfg.resume and (twin := finished_twin(cell_cfg)) is not None:
+    identity = cell_identity(cell_cfg)  # once: the graph's hash and the git commit are not free
+    if cell_cfg.resume and (twin := finished_twin(cell_cfg, identity)) is not None:
         print(f"kgad.run: skipped: run {twin.info.run_id} of experiment '{cell_cfg.tracking.experiment}' already "
               f"FINISHED this cell (same config_hash; resume=false redoes it)", file=sys.stderr)
         if sweep:
             kgad.sweep.count_skipped(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, int(hydra_cfg.job.num))
         return float(twin.data.metrics.get("eval/avg_reward", float("nan")))
     try:
-        return run_cell(cell_cfg).eval.avg_reward
+        return run_cell(cell_cfg, identity).eval.avg_reward
     except DesignError as err:
         refuse(err, sweep)
     except Interrupted as err:

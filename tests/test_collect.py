@@ -35,8 +35,8 @@ def test_physics_of_a_one_worker_batch():
 
 
 @pytest.mark.parametrize(("workers", "frames", "match"), [
-    (0, 8, r"budget.train_workers=0 is not allowed: it must be >= 1"),
-    (3, 8, r"budget.frames_per_batch=8 is not allowed with budget.train_workers=3: it must be a multiple"),
+    (0, 8, r"budget.train_workers=0 is not allowed: it must be an integer >= 1"),
+    (3, 8, r"budget.frames_per_batch=8 is not allowed: it must be a multiple of budget.train_workers=3"),
 ])
 def test_bad_collector_settings_are_refused_naming_the_key(workers, frames, match):
     with pytest.raises(ValueError, match=match):

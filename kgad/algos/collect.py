@@ -37,6 +37,8 @@ from torchrl.data import Composite, Unbounded
 from torchrl.envs import EnvBase, GymWrapper, RewardSum, TransformedEnv
 from torchrl.envs.gym_like import BaseInfoDictReader
 
+from kgad.config import check_workers
+
 #: The training env's info keys read into the collected data: cumulative physics seconds, success.
 PHYSICS_KEY, SUCCESS_KEY = "physics_time", "success"
 
@@ -156,13 +158,7 @@ def make_collector(
     from the one before) and reset after seeding, so the same seed replays the same frames; every
     worker runs one torch thread, this process keeps its own. ``env``, one env the caller already
     built from ``env_factory``, is stepped by a one-worker collector and closed otherwise."""
-    if workers < 1:
-        raise ValueError(f"budget.train_workers={workers!r} is not allowed: it must be >= 1")
-    if frames_per_batch % workers:
-        raise ValueError(
-            f"budget.frames_per_batch={frames_per_batch} is not allowed with budget.train_workers={workers}: "
-            f"it must be a multiple of the workers (each collects an equal share)"
-        )
+    check_workers(frames_per_batch, workers)
     common = dict(frames_per_batch=frames_per_batch, total_frames=total_frames, device="cpu",
                   init_random_frames=init_random_frames or None, trust_policy=True,
                   auto_register_policy_transforms=False)
