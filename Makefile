@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 TRACKING_URI ?= sqlite:///mlflow.db
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test test-fast test-full lint typecheck ui bench reproduce-tables clean
+.PHONY: help install run test test-fast test-full lint typecheck ui server postgres bench reproduce-tables clean
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -41,6 +41,14 @@ typecheck: $(STAMP)  ## mypy over the package
 
 ui: $(STAMP)  ## MLflow UI on http://127.0.0.1:5000 over the project's tracking store
 	$(VENV)/bin/mlflow ui --host 127.0.0.1 --port 5000 --backend-store-uri $(TRACKING_URI)
+
+server: $(STAMP) postgres  ## MLflow tracking server on PostgreSQL at http://127.0.0.1:5000 for several writers (cells: tracking=server)
+	$(PY) -m kgad.server --dir .kgad-server
+
+postgres:  ## install PostgreSQL's server programs if missing (Debian package; the tracking server's store)
+	@if ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || command -v initdb >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; \
+	else sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; fi
 
 bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Stable-Baselines3; each learner's speed
 	$(PY) -m kgad.bench

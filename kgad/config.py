@@ -260,9 +260,21 @@ SQLITE_HEADER = b"SQLite format 3\x00"
 
 
 def check_tracking_uri(uri: str, key: str = "tracking.uri", create: bool = True) -> None:
-    """Refuse a SQLite tracking store that cannot work: a folder that does not exist or cannot be
-    written, or a file that is not a SQLite database; with ``create=False`` (reading a store)
-    also a file that does not exist. Other URIs (a server) are left to MLflow."""
+    """Refuse a tracking store that cannot work: a SQLite store whose folder does not exist or
+    cannot be written, or whose file is not a SQLite database (with ``create=False``, reading a
+    store, also a file that does not exist); a server (``http://``, ``https://``) that does not
+    answer MLflow's ``/health`` (MLflow itself would retry for minutes); a plain folder (MLflow 3
+    refuses its file store). Database URIs MLflow opens itself (``postgresql://``, ...) are left to it."""
+    if uri.startswith(("http://", "https://")):
+        from kgad.server import healthy  # standard library only
+
+        if not healthy(uri, timeout=5.0):
+            raise _refuse(key, uri, "no MLflow tracking server answers there (start one with `make server`, "
+                                    "or use a SQLite store: sqlite:///<file>.db)")
+        return
+    if "://" not in uri or uri.startswith("file:"):
+        raise _refuse(key, uri, "MLflow 3 refuses a plain folder (its file store): use sqlite:///<file>.db "
+                                "or a tracking server, http://<host>:<port>")
     if not uri.startswith("sqlite:///"):
         return
     path = Path(uri.removeprefix("sqlite:///"))

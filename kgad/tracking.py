@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from mlflow.entities import Metric, Param, Run, RunTag
+from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 _BATCH = 1000  # MLflow accepts at most 1000 metrics (100 params) per log_batch call.
@@ -209,13 +210,18 @@ def artifact_root(uri: str, experiment: str) -> str | None:
 
 def open_experiment(uri: str, experiment: str) -> tuple[MlflowClient, str]:
     """A client of the store and the id of ``experiment``, creating both if need be, race-free
-    among the processes of one machine (:func:`store_lock`)."""
+    among the processes of one machine (:func:`store_lock`) and, on a server, among machines."""
     with store_lock(uri):
         client = MlflowClient(tracking_uri=uri)
         found = client.get_experiment_by_name(experiment)  # the first access creates the schema
         if found is not None:
             return client, found.experiment_id
-        return client, client.create_experiment(experiment, artifact_location=artifact_root(uri, experiment))
+        try:
+            return client, client.create_experiment(experiment, artifact_location=artifact_root(uri, experiment))
+        except MlflowException as err:  # a server: another machine's cell created it in between
+            if err.error_code != "RESOURCE_ALREADY_EXISTS" or (found := client.get_experiment_by_name(experiment)) is None:
+                raise
+            return client, found.experiment_id
 
 
 def finished_run(uri: str, experiment: str, config_hash: str) -> Run | None:

@@ -31,6 +31,9 @@ from kgad.resolve import DesignError
     ("kg_prior.residual_scale=0", r"kg_prior.residual_scale=0.0 is not allowed: it must be in \(0, 1\]"),
     ("kg_prior.graph=/no/such/graph.ttl", r"kg_prior.graph='/no/such/graph.ttl' is not allowed: it names no file"),
     ("tracking.uri=sqlite:////no/such/folder/m.db", r"the folder /no/such/folder does not exist or cannot be written"),
+    ("tracking.uri=http://127.0.0.1:9", r"tracking.uri='http://127.0.0.1:9' is not allowed: no MLflow tracking "
+                                        r"server answers there"),
+    ("tracking.uri=mlruns", r"tracking.uri='mlruns' is not allowed: MLflow 3 refuses a plain folder"),
 ])
 def test_a_config_value_that_cannot_work_is_refused_when_the_config_is_typed(compose_cfg, override, message):
     with pytest.raises(ConfigError, match=message):
