@@ -17,10 +17,10 @@ $(STAMP): pyproject.toml
 	$(PIP) install --quiet --upgrade pip
 	# torch first, pinned: the CPU wheel on local disk (any other resolution pulls a multi-GB CUDA build)
 	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e '.[dev]'
+	$(PIP) install --quiet -e '.[dev,cluster]'
 	touch $(STAMP)
 
-install: $(STAMP)  ## create .venv and install kgad (torch==2.13.0 first)
+install: $(STAMP)  ## create .venv and install kgad with its test tools and cluster launchers (torch==2.13.0 first)
 
 run: $(STAMP)  ## set up, then run the default cell (egg, ppo, length, kg_prior=on, budget=quick)
 	$(PY) -m kgad.run

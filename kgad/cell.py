@@ -28,7 +28,7 @@ from kgad.envs.residual import residual_env
 from kgad.envs.task import DESIGN_CHECKS, TaskThresholds
 from kgad.kg.graph import graph_digest
 from kgad.resolve import Resolution, generic_bounds, resolve_design
-from kgad.sweep import PARENT_TAG
+from kgad.tracking import RUN
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -222,16 +222,16 @@ def mechanisms_of(cfg: Config) -> str:
 
 def tags_of(cfg: Config) -> dict[str, object]:
     return {
-        "task": cfg.task.name,
-        "algo": cfg.algo.name,
-        "parameter": cfg.parameter.name,
-        "kg_prior": cfg.kg_prior.name,
-        "bin": cfg.parameter.bin,
-        "value": cfg.parameter.value,
-        "seed": cfg.seed,
-        "budget": cfg.budget.name,
+        RUN.task: cfg.task.name,
+        RUN.algo: cfg.algo.name,
+        RUN.parameter: cfg.parameter.name,
+        RUN.kg_prior: cfg.kg_prior.name,
+        RUN.bin: cfg.parameter.bin,
+        RUN.value: cfg.parameter.value,
+        RUN.seed: cfg.seed,
+        RUN.budget: cfg.budget.name,
         # the knowledge that reached the cell (write-back records it with its experience)
-        "mechanisms": mechanisms_of(cfg),
+        RUN.mechanisms: mechanisms_of(cfg),
         **{f"kg_prior.{m}": bool(getattr(cfg.kg_prior, m)) for m in MECHANISMS},
         "experience": bool(cfg.kg_prior.fixed and cfg.kg_prior.experience),
     }
@@ -250,16 +250,16 @@ def cell_identity(cfg: Config) -> dict[str, str]:
         for part in parents:
             node = node.get(part, {})
         node.pop(leaf, None)
-    identity = {"git_commit": tracking.git_commit(REPO_ROOT), "graph_hash": graph_digest(cfg.kg_prior.graph)}
+    identity = {RUN.git_commit: tracking.git_commit(REPO_ROOT), RUN.graph_hash: graph_digest(cfg.kg_prior.graph)}
     text = json.dumps({"config": tree, **identity}, sort_keys=True, default=str)
-    return {**identity, "config_hash": tracking.config_hash(text)}
+    return {**identity, RUN.config_hash: tracking.config_hash(text)}
 
 
 def finished_twin(cfg: Config, identity: dict[str, str] | None = None) -> Run | None:
     """A FINISHED run of this cell (same config_hash; ``identity`` is :func:`cell_identity`'s,
     computed here if not given) in its experiment, or None."""
     identity = identity or cell_identity(cfg)
-    return tracking.finished_run(cfg.tracking.uri, cfg.tracking.experiment, identity["config_hash"])
+    return tracking.finished_run(cfg.tracking.uri, cfg.tracking.experiment, identity[RUN.config_hash])
 
 
 def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome:
@@ -270,18 +270,18 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
     resolved_yaml = as_yaml(cfg)
     tags = {**tags_of(cfg), **(identity or cell_identity(cfg))}
     if cfg.tracking.parent_run:
-        tags[PARENT_TAG] = cfg.tracking.parent_run
+        tags[RUN.parent] = cfg.tracking.parent_run
     run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"
     with tracking.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name) as run:
         run.set_tags(tags)
         run.log_params(tracking.flatten(as_container(cfg)))
-        run.log_text(resolved_yaml, "config.yaml")
+        run.log_text(resolved_yaml, RUN.config_file)
 
         res = resolve_cell(cfg)
-        run.log_json(res.as_dict(), "design.json")
+        run.log_json(res.as_dict(), RUN.design_file)
         run.log_params({f"design.resolved.{k}": repr(v) for k, v in res.design.as_dict().items()})
         swept_value = getattr(res.design, res.swept)
-        run.set_tags({"value": swept_value, "swept_value": swept_value})
+        run.set_tags({RUN.value: swept_value, "swept_value": swept_value})
 
         np.random.seed(cfg.seed)
         train_setup, eval_setup = reward_setup(cfg, res, TRAIN), reward_setup(cfg, res, EVAL)
@@ -325,7 +325,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
                 "time/physics_train_s": trained.physics_time,
                 "time/learn_s": trained.learn_time,
                 "train/gradient_steps": trained.gradient_steps,
-                "train/frames": trained.frames,
+                RUN.frames: trained.frames,
                 "time/collect_s": trained.collect_time,
                 "time/eval_s": result.wall_time,
                 "time/cell_s": wall,
@@ -336,8 +336,8 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
         run.log_file(png)
         if cfg.sim.gif:
             run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / "grasp.gif", cfg.seed))
-        torch.save(trained.actor.state_dict(), run.artifact_dir / "policy.pt")
-        run.log_file(run.artifact_dir / "policy.pt")
+        torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
+        run.log_file(run.artifact_dir / RUN.policy_file)
         outcome = CellOutcome(res, trained, result, run.run_id, time.perf_counter() - start, run.logging_time, base)
     print_summary(cfg, outcome)
     return outcome

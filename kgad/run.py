@@ -13,7 +13,6 @@ has a FINISHED run in its experiment is skipped.
 
 from __future__ import annotations
 
-import multiprocessing
 import signal
 import sys
 from typing import NoReturn
@@ -41,7 +40,7 @@ def main(cfg: DictConfig) -> float:
         refuse(err, sweep)
     from kgad.cell import cell_identity, finished_twin, run_cell
     from kgad.resolve import DesignError
-    from kgad.tracking import Interrupted
+    from kgad.tracking import RUN, Interrupted
 
     hydra_cfg = HydraConfig.get()
     if sweep and kgad.sweep.stopping(hydra_cfg.sweep.dir):
@@ -56,14 +55,14 @@ def main(cfg: DictConfig) -> float:
               f"FINISHED this cell (same config_hash; resume=false redoes it)", file=sys.stderr)
         if sweep:
             kgad.sweep.count_skipped(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, int(hydra_cfg.job.num))
-        return float(twin.data.metrics.get("eval/avg_reward", float("nan")))
+        return float(twin.data.metrics.get(RUN.objective, float("nan")))
     try:
         return run_cell(cell_cfg, identity).eval.avg_reward
     except DesignError as err:
         refuse(err, sweep)
     except Interrupted as err:
         print(f"kgad.run: {err}: the cell's run ends KILLED with what it logged", file=sys.stderr)
-        if multiprocessing.parent_process() is not None:
+        if sweep and kgad.sweep.in_worker():
             return float("nan")  # a launcher's worker: the sweep's main process is stopping the sweep
         if sweep:
             kgad.sweep.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")

@@ -26,14 +26,12 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from kgad.tracking import RUN
+
 #: The file in a sweep's folder that names its parent run (read by the cells: :func:`parent_of`).
 PARENT_FILE = "kgad_sweep_run.txt"
 #: The file in a sweep's folder that says a signal is stopping it (:func:`stopping`).
 STOP_FILE = "kgad_sweep_stopping.txt"
-#: The tag with which a run marks its parent (MLflow's own: the UI nests the children).
-PARENT_TAG = "mlflow.parentRunId"
-#: The tag that marks a sweep's parent run (tables and write-back skip it: it is no cell).
-SWEEP_TAG = "kgad.sweep"
 #: The parent run's metric with one point per cell skipped by resume (its step: the job number).
 SKIPPED_METRIC = "sweep/skipped_cell"
 
@@ -66,7 +64,7 @@ class SweepRun(Callback):
         cells = sweep_cells(config)
         client, exp_id = tracking.open_experiment(uri, experiment)
         run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
-            SWEEP_TAG: "true", "sweep_dir": str(Path(config.hydra.sweep.dir).resolve()),
+            RUN.sweep: "true", "sweep_dir": str(Path(config.hydra.sweep.dir).resolve()),
             "overrides": " ".join(config.hydra.overrides.task), "cells": str(len(cells)),
         })
         client.log_text(run.info.run_id, "\n".join(" ".join(c) for c in cells) + "\n", "cells.txt")
@@ -77,13 +75,60 @@ class SweepRun(Callback):
         (sweep_dir / STOP_FILE).unlink(missing_ok=True)  # a rerun in the folder of a stopped sweep
         print(f"sweep: {len(cells)} cells; parent run {run.info.run_id} in {uri} (experiment '{experiment}')",
               file=sys.stderr, flush=True)
-        forward_signals(sweep_dir, uri)
+        os.environ[SWEEP_PID_ENV] = str(os.getpid())  # the launcher's workers inherit it: in_worker()
+        if "RayLauncher" in str(OmegaConf.select(config, "hydra.launcher._target_", default="")):
+            start_ray(sweep_dir, OmegaConf.select(config, "hydra.launcher.ray.init", default=None) or {})
+        forward_signals(sweep_dir, uri)  # after Ray's start: ray.init replaces the SIGTERM handler
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         progress(config.hydra.sweep.dir, config.tracking.uri, final=False)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         progress(config.hydra.sweep.dir, config.tracking.uri, final=True)
+
+
+#: The file in a sweep's folder holding the token of the local Ray cluster it starts.
+RAY_TOKEN_FILE = "ray_auth_token"
+
+
+def start_ray(sweep_dir: Path, init: DictConfig | dict[str, Any]) -> None:
+    """Start Ray (``ray.init`` with the Ray launcher's ``ray.init`` settings) before the launcher
+    does, so that :func:`forward_signals` can install its handler after Ray's own (ray.init
+    replaces SIGTERM's: a stopped sweep would leave its runs RUNNING); the launcher then finds Ray
+    running. Ray's fatal-signal handler stays out (``RAY_DISABLE_FAILURE_SIGNAL_HANDLER``; the
+    task workers inherit it, so the cells' own handlers hold). The local cluster a sweep starts
+    (``address`` null) gets token authentication with a fresh token in the sweep's folder (mode
+    0600, named by ``RAY_AUTH_TOKEN_PATH``), where Ray would otherwise write ``~/.ray/auth_token``
+    in the home folder; a token the user set (``RAY_AUTH_TOKEN``, ``RAY_AUTH_TOKEN_PATH``) or a
+    cluster joined by address keeps its own."""
+    import secrets
+
+    import ray
+
+    raw = OmegaConf.to_container(init, resolve=True) if isinstance(init, DictConfig) else init
+    settings: dict[str, Any] = {str(key): value for key, value in dict(raw).items()}  # type: ignore[arg-type]
+    os.environ.setdefault("RAY_DISABLE_FAILURE_SIGNAL_HANDLER", "1")
+    if settings.get("address") is None and not (os.environ.get("RAY_AUTH_TOKEN")
+                                                or os.environ.get("RAY_AUTH_TOKEN_PATH")):
+        path = sweep_dir / RAY_TOKEN_FILE
+        path.touch(mode=0o600)
+        path.chmod(0o600)
+        path.write_text(secrets.token_hex(32))
+        os.environ["RAY_AUTH_TOKEN_PATH"] = str(path.resolve())
+    settings.setdefault("object_store_memory", 78_643_200)  # the launcher's own default (small machines)
+    if not ray.is_initialized():
+        ray.init(**settings)
+
+
+#: The environment variable naming the sweep's main process (set by :class:`SweepRun`).
+SWEEP_PID_ENV = "KGAD_SWEEP_PID"
+
+
+def in_worker() -> bool:
+    """Whether this process runs a sweep's cell for a launcher (joblib's, submitit's, Ray's
+    workers), not the sweep's main process, which stops the sweep on a signal."""
+    main = os.environ.get(SWEEP_PID_ENV)
+    return main is not None and main != str(os.getpid())
 
 
 #: Seconds the sweep's main process waits for its launcher's workers to end their cells' runs.
@@ -106,15 +151,14 @@ def forward_signals(sweep_dir: str | Path, uri: str) -> None:
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, signal.SIG_IGN)  # once
         (Path(sweep_dir) / STOP_FILE).write_text(f"{signal.Signals(signum).name}\n")
-        # the launcher's workers; not the resource trackers (they ignore signals, and clean up
-        # shared memory once the workers are gone)
         workers = [c for c in psutil.Process().children() if not _is_tracker(c)]
-        for proc in workers:
+        for proc in _cell_processes(workers):
             with contextlib.suppress(psutil.Error):
                 proc.send_signal(signum)
         deadline = time.monotonic() + WORKER_GRACE_S
         while time.monotonic() < deadline and _running_cells(sweep_dir, uri):
             time.sleep(0.5)
+        _end_running_cells(sweep_dir, uri, signal.Signals(signum).name)
         end_parent(sweep_dir, uri, "KILLED")
         print(f"sweep: stopped by {signal.Signals(signum).name}; its parent run ends KILLED", file=sys.stderr,
               flush=True)
@@ -138,8 +182,48 @@ def _running_cells(sweep_dir: str | Path, uri: str) -> int:
     if found is None:
         return 0
     client, parent, run = found
-    return len(client.search_runs([run.info.experiment_id], filter_string=f"tags.`{PARENT_TAG}` = '{parent}' "
+    return len(client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}' "
                                   "and attributes.status = 'RUNNING'"))
+
+
+#: The process name of a Ray worker running a cell (the Ray launcher's task, ``_run_job``).
+RAY_CELL_TASK = "ray::_run_job"
+
+
+def _cell_processes(workers: list[Any]) -> list[Any]:
+    """The processes that run the sweep's cells, to pass a signal on to: the launcher's workers
+    (joblib's, submitit's; the resource trackers are left out: they ignore signals, and clean up
+    shared memory once the workers are gone), or under Ray the task workers running cells
+    (:data:`RAY_CELL_TASK`, below the raylet), not Ray's own services and agents, whose end
+    would kill the tasks before they end their runs."""
+    ray = sys.modules.get("ray")
+    if ray is not None and ray.is_initialized():
+        return [d for w in workers for d in _descendants(w) if _name(d) == RAY_CELL_TASK]
+    return workers
+
+
+def _name(proc: Any) -> str:
+    import psutil
+
+    try:
+        return str(proc.name())
+    except psutil.Error:
+        return ""
+
+
+def _end_running_cells(sweep_dir: str | Path, uri: str, signame: str) -> None:
+    """End KILLED the sweep's cell runs still RUNNING after the grace (a worker that died
+    before it could end its run): no run is left RUNNING by a stopped sweep."""
+    found = _parent(sweep_dir, uri)
+    if found is None:
+        return
+    client, parent, run = found
+    for child in client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}' "
+                                    "and attributes.status = 'RUNNING'"):
+        with contextlib.suppress(Exception):
+            client.set_tag(child.info.run_id, RUN.error, f"Interrupted: stopped by {signame} (the sweep ended the run: "
+                                                       "its worker did not)")
+            client.set_terminated(child.info.run_id, "KILLED")
 
 
 def _descendants(proc: Any) -> list[Any]:
@@ -179,7 +263,7 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
         return
     client, parent, run = found
     total = int(run.data.tags.get("cells", "0"))
-    children = client.search_runs([run.info.experiment_id], filter_string=f"tags.`{PARENT_TAG}` = '{parent}'",
+    children = client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}'",
                                   max_results=50_000)
     status = [c.info.status for c in children]
     ended = sum(s in ("FINISHED", "FAILED", "KILLED") for s in status)

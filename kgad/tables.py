@@ -20,15 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from kgad.config import RESULT_INDEPENDENT
-from kgad.sweep import SWEEP_TAG
+from kgad.tracking import RUN
 
 #: The tags that make a row: cells that differ only in their seed are replicates.
-GROUP_TAGS: tuple[str, ...] = ("task", "algo", "kg_prior", "mechanisms", "budget", "parameter", "value")
+GROUP_TAGS: tuple[str, ...] = (RUN.task, RUN.algo, RUN.kg_prior, RUN.mechanisms, RUN.budget, RUN.parameter, RUN.value)
 #: The metrics of a row (mean and standard deviation over its seeds), with their column titles.
 COLUMNS: dict[str, str] = {
-    "eval/success_rate": "success",
+    RUN.success_rate: "success",
     "eval/lift_rate": "lift",
-    "eval/avg_reward": "eval reward",
+    RUN.objective: "eval reward",
     "eval/grasp_reward": "grasp reward",
     # the base controller alone on the same attempts (action_prior cells): what the learner adds
     "base/success_rate": "base success",
@@ -79,7 +79,7 @@ def rows(uri: str, experiment: str) -> list[Row]:
     if found is None:
         raise SystemExit(f"kgad.tables: no experiment {experiment!r} in {uri}")
     found_runs = [r for r in client.search_runs([found.experiment_id], max_results=50_000)
-                  if SWEEP_TAG not in r.data.tags]  # a sweep's parent run is no cell
+                  if RUN.sweep not in r.data.tags]  # a sweep's parent run is no cell
     split = split_params(found_runs)
     names = (*GROUP_TAGS, *split)
     groups: dict[tuple[str, ...], list] = {}
@@ -97,7 +97,7 @@ def rows(uri: str, experiment: str) -> list[Row]:
         values = {m: [r.data.metrics[m] for r in done if m in r.data.metrics] for m in COLUMNS}
         out.append(Row(
             group=dict(zip(names, key, strict=True)),
-            seeds=sorted((r.data.tags.get("seed", "?") for r in done), key=lambda x: (len(x), x)),
+            seeds=sorted((r.data.tags.get(RUN.seed, "?") for r in done), key=lambda x: (len(x), x)),
             mean={m: float(np.mean(v)) for m, v in values.items() if v},
             std={m: float(np.std(v, ddof=1)) if len(v) > 1 else 0.0 for m, v in values.items() if v},
             unfinished=unfinished,
@@ -107,7 +107,7 @@ def rows(uri: str, experiment: str) -> list[Row]:
 
 #: Parameters that never split a group: the seed makes replicates, and what does not change a
 #: cell's result (kgad.config.RESULT_INDEPENDENT, a key or any key below it).
-REPLICATE_PARAMS: tuple[str, ...] = ("seed", *RESULT_INDEPENDENT)
+REPLICATE_PARAMS: tuple[str, ...] = ("seed", *RESULT_INDEPENDENT)  # the config key (a param), not the tag
 
 
 def _replicate(name: str) -> bool:

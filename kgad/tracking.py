@@ -20,11 +20,51 @@ from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from mlflow.entities import Metric, Param, Run, RunTag
-from mlflow.exceptions import MlflowException
-from mlflow.tracking import MlflowClient
+if TYPE_CHECKING:  # MLflow is imported where it is used: importing this module stays cheap
+    from mlflow.entities import Run
+    from mlflow.tracking import MlflowClient
+
+@dataclass(frozen=True)
+class RunContract:
+    """The names by which a cell's MLflow run is written and read: its tags, metrics and
+    artifacts. The cell (:mod:`kgad.cell`) writes them; the resume check, the sweep's parent
+    run (:mod:`kgad.sweep`), the write-back (:mod:`kgad.kg.experience`) and the tables
+    (:mod:`kgad.tables`) read them. Each name is spelled here only (use :data:`RUN`)."""
+
+    # tags: what the cell is
+    task: str = "task"
+    algo: str = "algo"
+    parameter: str = "parameter"
+    kg_prior: str = "kg_prior"
+    mechanisms: str = "mechanisms"
+    budget: str = "budget"
+    seed: str = "seed"
+    bin: str = "bin"
+    value: str = "value"  #: the swept parameter's value in the cell (SI units)
+    # tags: what makes its result (kgad.cell.cell_identity); resume matches config_hash
+    config_hash: str = "config_hash"
+    git_commit: str = "git_commit"
+    graph_hash: str = "graph_hash"
+    # tags: how it ended, and where it belongs
+    error: str = "error"
+    error_type: str = "error_type"
+    parent: str = "mlflow.parentRunId"  #: MLflow's own: the UI nests a sweep's cells under it
+    sweep: str = "kgad.sweep"  #: marks a sweep's parent run (no cell: tables and write-back skip it)
+    # metrics
+    objective: str = "eval/avg_reward"  #: the evaluation reward per grasp (the sweepers' objective)
+    success_rate: str = "eval/success_rate"
+    frames: str = "train/frames"  #: the frames the learner really trained on
+    # artifacts
+    config_file: str = "config.yaml"
+    design_file: str = "design.json"
+    policy_file: str = "policy.pt"
+    error_file: str = "error.txt"
+
+
+#: The run contract of every cell.
+RUN = RunContract()
 
 _BATCH = 1000  # MLflow accepts at most 1000 metrics (100 params) per log_batch call.
 _PARAM_BATCH = 100
@@ -73,6 +113,8 @@ class CellRun:
     _artifact_dir: Path = field(default_factory=lambda: Path(tempfile.mkdtemp(prefix="kgad-artifacts-")))
 
     def log_params(self, params: Mapping[str, str]) -> None:
+        from mlflow.entities import Param
+
         tic = time.perf_counter()
         items = [Param(k[:250], str(v)[:6000]) for k, v in params.items()]
         for i in range(0, len(items), _PARAM_BATCH):
@@ -80,6 +122,8 @@ class CellRun:
         self.logging_time += time.perf_counter() - tic
 
     def set_tags(self, tags: Mapping[str, object]) -> None:
+        from mlflow.entities import RunTag
+
         tic = time.perf_counter()
         self.client.log_batch(self.run_id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
         self.logging_time += time.perf_counter() - tic
@@ -89,6 +133,8 @@ class CellRun:
 
     def log_series(self, points: Iterable[tuple[str, float, int]]) -> None:
         """Log many (name, value, step) points in as few calls as MLflow allows."""
+        from mlflow.entities import Metric
+
         tic = time.perf_counter()
         stamp = int(time.time() * 1000)
         items = [Metric(name, float(value), stamp, int(step)) for name, value, step in points]
@@ -211,6 +257,9 @@ def artifact_root(uri: str, experiment: str) -> str | None:
 def open_experiment(uri: str, experiment: str) -> tuple[MlflowClient, str]:
     """A client of the store and the id of ``experiment``, creating both if need be, race-free
     among the processes of one machine (:func:`store_lock`) and, on a server, among machines."""
+    from mlflow.exceptions import MlflowException
+    from mlflow.tracking import MlflowClient
+
     with store_lock(uri):
         client = MlflowClient(tracking_uri=uri)
         found = client.get_experiment_by_name(experiment)  # the first access creates the schema
@@ -227,7 +276,7 @@ def open_experiment(uri: str, experiment: str) -> tuple[MlflowClient, str]:
 def finished_run(uri: str, experiment: str, config_hash: str) -> Run | None:
     """A FINISHED run of ``experiment`` whose ``config_hash`` tag is ``config_hash``, or None."""
     client, exp_id = open_experiment(uri, experiment)
-    found = client.search_runs([exp_id], filter_string=f"tags.config_hash = '{config_hash}' and "
+    found = client.search_runs([exp_id], filter_string=f"tags.{RUN.config_hash} = '{config_hash}' and "
                                "attributes.status = 'FINISHED'", max_results=1)
     return found[0] if found else None
 
@@ -262,7 +311,7 @@ def _record_error(cell: CellRun, err: BaseException) -> None:
     """Keep the error on the run: a tag with its one-line message and the traceback as an artifact."""
     message = f"{type(err).__name__}: {err}"
     try:
-        cell.set_tags({"error": message[:5000], "error_type": type(err).__name__})
-        cell.log_text("".join(traceback.format_exception(err)), "error.txt")
+        cell.set_tags({RUN.error: message[:5000], RUN.error_type: type(err).__name__})
+        cell.log_text("".join(traceback.format_exception(err)), RUN.error_file)
     except Exception:  # noqa: BLE001 - never mask the original error
         pass

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad.sweep import SWEEP_TAG
+from kgad.tracking import RUN
 
 pytestmark = pytest.mark.slow
 
@@ -36,7 +36,7 @@ def runs(tmp_path: Path) -> list:
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("test")
     assert exp is not None, "no experiment was created"
-    cells = [r for r in client.search_runs([exp.experiment_id]) if SWEEP_TAG not in r.data.tags]  # no parents
+    cells = [r for r in client.search_runs([exp.experiment_id]) if RUN.sweep not in r.data.tags]  # no parents
     return sorted(cells, key=lambda r: r.info.start_time)
 
 

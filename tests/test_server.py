@@ -22,7 +22,7 @@ from mlflow.tracking import MlflowClient
 from test_sweeps import WRITER
 
 from kgad.server import Server, ServerError, mlflow_command, pg_bindir, running
-from kgad.sweep import SWEEP_TAG
+from kgad.tracking import RUN
 
 
 def free_port() -> int:
@@ -94,7 +94,7 @@ def test_a_two_worker_sweep_on_the_server_records_every_run_and_artifact(server,
     client = MlflowClient(server.uri)
     exp = client.get_experiment_by_name("on_server")
     found = client.search_runs([exp.experiment_id])
-    cells = [r for r in found if SWEEP_TAG not in r.data.tags]
+    cells = [r for r in found if RUN.sweep not in r.data.tags]
     assert sorted(int(r.data.tags["seed"]) for r in cells) == [1, 2]
     assert {r.info.status for r in found} == {"FINISHED"}  # the cells and their sweep's parent run
     for run in cells:

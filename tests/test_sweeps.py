@@ -16,8 +16,7 @@ import psutil
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad.sweep import PARENT_TAG, SWEEP_TAG
-from kgad.tracking import store_lock
+from kgad.tracking import RUN, store_lock
 
 SEEDS = (1, 2, 3, 4)
 
@@ -45,7 +44,7 @@ def all_runs(tmp_path: Path, parents: bool = False) -> list:
         client = MlflowClient(uri)
         exp = client.get_experiment_by_name("sweep")
         found = [] if exp is None else client.search_runs([exp.experiment_id])
-    return [r for r in found if (SWEEP_TAG in r.data.tags) == parents]
+    return [r for r in found if (RUN.sweep in r.data.tags) == parents]
 
 
 @pytest.mark.slow
@@ -91,7 +90,7 @@ def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finis
     stopped, resumed = sorted(all_runs(tmp_path, parents=True), key=lambda r: r.info.start_time)
     assert (stopped.info.status, resumed.info.status) == ("KILLED", "FINISHED")
     assert resumed.data.tags["cells"] == str(len(SEEDS)) and resumed.data.metrics["sweep/done"] == len(SEEDS)
-    children = [r for r in final if r.data.tags.get(PARENT_TAG) == resumed.info.run_id]
+    children = [r for r in final if r.data.tags.get(RUN.parent) == resumed.info.run_id]
     assert len(children) == len(SEEDS) - len(finished)
     assert f"sweep ended: {len(SEEDS)}/{len(SEEDS)} cells done" in err
 

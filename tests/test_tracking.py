@@ -39,3 +39,13 @@ def test_a_run_that_succeeds_ends_finished_with_a_batched_series(tmp_path):
     assert client.get_run(run_id).info.status == "FINISHED"
     history = client.get_metric_history(run_id, "curve")
     assert len(history) == 1500 and history[-1].value == 1499.0
+
+
+def test_the_run_contract_names_the_metrics_the_evaluation_logs():
+    from kgad.algos.evaluation import EvalResult
+
+    logged = EvalResult(avg_reward=1.0, std_reward=0.0, success_rate=1.0, lift_rate=1.0).metrics()
+    assert {tracking.RUN.objective, tracking.RUN.success_rate} <= set(logged)
+    # every name of the contract is its own: no two fields share a tag, metric or file name
+    names = list(vars(tracking.RUN).values())
+    assert len(names) == len(set(names))

@@ -51,14 +51,15 @@ from rdflib.namespace import DCTERMS
 from kgad.design import PARAMETERS
 from kgad.kg.graph import DEFAULT_PATH, KGAD, GraphError, check, load_graph, prepare, rows
 from kgad.kg.reasoning import _gripper, _object_node
+from kgad.tracking import RUN
 
 #: The file experience is appended to when the graph is a folder.
 EXPERIENCE_FILE = "experience.ttl"
 
 #: The metric whose mean over seeds picks the optimum.
-OBJECTIVE = "eval/avg_reward"
+OBJECTIVE = RUN.objective
 #: The metric that says how many frames a run trained (a run without it trained none).
-FRAMES = "train/frames"
+FRAMES = RUN.frames
 #: Default least frames a run must have trained to count as evidence: the paper's budget
 #: (40,000 steps, 40,960 in batches of 1,024).
 MIN_FRAMES = 40_960
@@ -245,26 +246,26 @@ def runs_from_mlflow(tracking_uri: str, experiment: str) -> list[RunRecord]:
 
 def _record(run: Any) -> RunRecord | None:
     tags, params, metrics = run.data.tags, run.data.params, run.data.metrics
-    needed = ("parameter", "algo", "kg_prior", "seed", "value")
+    needed = (RUN.parameter, RUN.algo, RUN.kg_prior, RUN.seed, RUN.value)
     if OBJECTIVE not in metrics or any(k not in tags for k in needed):
         return None
     try:
-        value = float(tags["value"])
+        value = float(tags[RUN.value])
     except ValueError:
         return None
     return RunRecord(
         run_id=run.info.run_id,
-        task=params.get("task.object") or tags.get("task", ""),
-        parameter=tags["parameter"],
-        algorithm=tags["algo"],
-        kg_prior=tags["kg_prior"] in ("on", "True", "true", "1"),
-        budget=tags.get("budget") or params.get("budget.name", "unknown"),
-        seed=int(tags["seed"]),
+        task=params.get("task.object") or tags.get(RUN.task, ""),
+        parameter=tags[RUN.parameter],
+        algorithm=tags[RUN.algo],
+        kg_prior=tags[RUN.kg_prior] in ("on", "True", "true", "1"),
+        budget=tags.get(RUN.budget) or params.get("budget.name", "unknown"),
+        seed=int(tags[RUN.seed]),
         value=value,
         reward=float(metrics[OBJECTIVE]),
         frames=int(metrics.get(FRAMES, 0)),
-        mechanisms=tags.get("mechanisms", "none"),
-        graph_hash=tags.get("graph_hash", ""),
+        mechanisms=tags.get(RUN.mechanisms, "none"),
+        graph_hash=tags.get(RUN.graph_hash, ""),
     )
 
 
