@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 TRACKING_URI ?= sqlite:///mlflow.db
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test test-fast test-full lint typecheck ui server postgres bench reproduce-tables clean
+.PHONY: help install run test test-fast test-full lint typecheck ui server postgres bench bench-sweep reproduce-tables clean
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -55,6 +55,9 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 	# Stable-Baselines3 only as the benchmark's reference, --no-deps so the torch pin holds
 	$(PIP) install --quiet --no-deps 'stable-baselines3==2.9.2'
 	$(PY) -m kgad.bench_learners
+
+bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.bench_sweep)
+	$(PY) -m kgad.bench_sweep --cells 4 --jobs 2 --rounds 2
 
 TABLES := learners_cube ppo_tasks_eval100 mechanisms ppo_lr ppo_search
 

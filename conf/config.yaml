@@ -12,6 +12,7 @@ defaults:
   - success: default
   - tracking: sqlite
   - optional experiment: null
+  - override hydra/launcher: cores   # joblib, as many cells at once as the cores hold (hydra/launcher=basic: one by one, in this process)
   - _self_
 
 seed: 0

@@ -312,8 +312,18 @@ def as_yaml(cfg: Config) -> str:
     return OmegaConf.to_yaml(OmegaConf.structured(cfg), resolve=True)
 
 
+def parallel_cells(per_cell: int | str) -> int:
+    """How many cells of a sweep run at once on this machine: its usable cores over the cores a
+    cell takes (``per_cell``: its budget.train_workers collector processes), at least 1. The
+    ``kgad_jobs`` resolver of ``hydra.launcher.n_jobs`` (conf/config.yaml)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, cores // max(1, int(per_cell)))
+
+
 def register_configs() -> None:
-    """Register the schemas in Hydra's ConfigStore (idempotent)."""
+    """Register the schemas in Hydra's ConfigStore and the ``kgad_jobs`` resolver (idempotent)."""
+    if not OmegaConf.has_resolver("kgad_jobs"):
+        OmegaConf.register_new_resolver("kgad_jobs", parallel_cells)
     cs = ConfigStore.instance()
     cs.store(name="config_schema", node=Config)
     cs.store(group="schema", name="task", node=TaskConfig)

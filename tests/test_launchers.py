@@ -51,3 +51,15 @@ def test_the_slurm_launcher_composes_with_a_core_per_collector_process(compose_c
     cfg = compose(config_name="config", overrides=["hydra/launcher=slurm", "budget=paper"], return_hydra_config=True)
     assert cfg.hydra.launcher._target_.endswith("SlurmLauncher")
     assert cfg.hydra.launcher.cpus_per_task == cfg.budget.train_workers == 2
+
+
+def test_the_default_sweep_launcher_runs_as_many_cells_as_the_cores_hold(compose_cfg, monkeypatch):
+    from hydra import compose
+
+    from kgad.config import parallel_cells
+
+    monkeypatch.setattr("os.sched_getaffinity", lambda pid: set(range(8)))
+    assert (parallel_cells(1), parallel_cells(2), parallel_cells(3), parallel_cells(16)) == (8, 4, 2, 1)
+    cfg = compose(config_name="config", overrides=["budget=paper"], return_hydra_config=True)
+    assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
+    assert cfg.hydra.launcher.n_jobs == 4  # 8 cores, 2 collector processes per paper cell

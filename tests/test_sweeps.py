@@ -23,7 +23,7 @@ SEEDS = (1, 2, 3, 4)
 
 #: The launchers a sweep is stopped and resumed under: Hydra's basic one (the cells in this
 #: process, one after the other) and joblib's (two cells at a time in worker processes).
-LAUNCHERS = {"basic": [], "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]}
+LAUNCHERS = {"basic": ["hydra/launcher=basic"], "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]}
 
 
 def sweep(tmp_path: Path, launcher: str = "basic") -> subprocess.Popen[str]:
