@@ -48,6 +48,34 @@ def sweep_cells(config: DictConfig) -> list[list[str]]:
     return [cell for batch in BasicSweeper.split_arguments(overrides, None) for cell in batch]
 
 
+#: The exit code of a sweep with a refused cell (a bad command line, as kgad.run's).
+USAGE_ERROR = 2
+
+
+def refuse_bad_cells(cells: list[list[str]], config_name: str) -> None:
+    """Type every cell's config before the first starts (:func:`kgad.config.typed`: the checks
+    of a single cell's command line); if any is refused, print each refused cell with its
+    message and exit with :data:`USAGE_ERROR`: no cell runs, no run is created. What needs the
+    graph (a design value outside its feasible range) is refused when its cell resolves."""
+    from hydra import compose
+
+    from kgad.config import ConfigError, typed
+
+    if len(cells) > 10:
+        print(f"sweep: checking the configs of its {len(cells)} cells before the first starts", file=sys.stderr,
+              flush=True)
+    refused = []
+    for cell in cells:
+        try:
+            typed(compose(config_name=config_name, overrides=cell))
+        except ConfigError as err:
+            refused.append(f"  {' '.join(cell)}: {err}")
+    if refused:
+        print(f"kgad.run: error: {len(refused)} of {len(cells)} cells of the sweep are refused; none was "
+              f"started:\n" + "\n".join(refused), file=sys.stderr, flush=True)
+        sys.exit(USAGE_ERROR)
+
+
 def parent_of(sweep_dir: str | Path) -> str | None:
     """The parent run id of the sweep whose folder is ``sweep_dir``, or None."""
     path = Path(sweep_dir) / PARENT_FILE
@@ -62,6 +90,7 @@ class SweepRun(Callback):
 
         uri, experiment = config.tracking.uri, config.tracking.experiment
         cells = sweep_cells(config)
+        refuse_bad_cells(cells, config.hydra.job.config_name)
         client, exp_id = tracking.open_experiment(uri, experiment)
         run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
             RUN.sweep: "true", "sweep_dir": str(Path(config.hydra.sweep.dir).resolve()),

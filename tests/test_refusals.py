@@ -72,6 +72,17 @@ def test_a_refused_command_line_exits_2_before_any_work_or_run(tmp_path):
     assert "Traceback" not in proc.stderr and not store.exists()  # no store, so no run
 
 
+def test_a_sweep_with_a_bad_cell_is_refused_before_its_first_cell_starts(tmp_path):
+    store = tmp_path / "m.db"
+    proc = subprocess.run([sys.executable, "-m", "kgad.run", "-m", "seed=1,-5,2", "budget=smoke",
+                           f"tracking.uri=sqlite:///{store}", f"hydra.sweep.dir={tmp_path}/multirun"],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "1 of 3 cells of the sweep are refused; none was started" in proc.stderr
+    assert "seed=-5 budget=smoke" in proc.stderr and "seed=-5 is not allowed" in proc.stderr
+    assert "Traceback" not in proc.stderr and not store.exists()  # no cell ran, no parent run
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["bounds", "task=cube", "parameter=force", "length=NaN"],
      "length='NaN' is not allowed: it must be a finite number"),
