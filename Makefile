@@ -26,7 +26,7 @@ run: $(STAMP)  ## set up, then run the default cell (egg, ppo, length, kg_prior=
 	$(PY) -m kgad.run
 
 test: $(STAMP)  ## set up, then run the whole test suite (what CI runs)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=25
 
 test-fast: $(STAMP)  ## the fast tests only (no slow end-to-end cells)
 	$(PY) -m pytest -q -m "not slow"

@@ -83,7 +83,9 @@ def test_refused_value_exits_nonzero_and_leaves_a_failed_run_with_the_error(tmp_
 
 
 def test_multirun_goes_on_after_a_failed_job(tmp_path):
-    proc = run_cli(tmp_path, "task=egg", "parameter=force", "parameter.value=30,5", multirun=True)
+    # one cell after the other (the default launcher may run both at once)
+    proc = run_cli(tmp_path, "task=egg", "parameter=force", "parameter.value=30,5", "hydra/launcher=basic",
+                   multirun=True)
     assert proc.returncode != 0  # the sweep reports its failed job ...
     first, second = runs(tmp_path)
     assert first.info.status == "FAILED"
