@@ -18,7 +18,7 @@ from mlflow.tracking import MlflowClient
 
 from kgad.tracking import RUN, store_lock
 
-SEEDS = (1, 2, 3)
+SEEDS = (1, 2, 3, 4)
 
 
 #: The launchers a sweep is stopped and resumed under: Hydra's basic one (the cells in this
@@ -27,7 +27,7 @@ LAUNCHERS = {"basic": ["hydra/launcher=basic"], "joblib": ["hydra/launcher=jobli
 
 
 def sweep(tmp_path: Path, launcher: str = "basic") -> subprocess.Popen[str]:
-    """3 cells of 4 batches each, collected by 2 worker processes."""
+    """4 cells of 4 batches each, collected by 2 worker processes."""
     args = [sys.executable, "-m", "kgad.run", "-m", f"seed={','.join(map(str, SEEDS))}", "budget=smoke",
             "budget.total_frames=512", "budget.train_workers=2", "sim.gif=false", "quiet=true",
             f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep",
