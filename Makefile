@@ -26,12 +26,13 @@ run: $(STAMP)  ## set up, then run the default cell (egg, ppo, length, kg_prior=
 	$(PY) -m kgad.run
 
 test: $(STAMP)  ## set up, then run the whole test suite (what CI runs)
-	$(PY) -m pytest -q --durations=25
+	$(PY) -m pytest -q -m "not full" --durations=25
 
 test-fast: $(STAMP)  ## the fast tests only (no slow end-to-end cells)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow and not full"
 
-test-full: lint typecheck test  ## lint, type-check and the whole suite
+test-full: lint typecheck $(STAMP)  ## lint, type-check and the whole suite (with the `full` tests)
+	$(PY) -m pytest -q --durations=25
 
 lint: $(STAMP)  ## ruff (fix with: .venv/bin/ruff check --fix kgad tests)
 	$(VENV)/bin/ruff check kgad tests

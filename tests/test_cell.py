@@ -147,7 +147,10 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path, compose_cfg):
     assert resolve_cell(cfg).design.force == pytest.approx(rules)
 
 
-@pytest.mark.parametrize("algo", ["sac", "td3", "ddpg"])
+# TD3's and DDPG's cells run the same off-policy path as SAC's (their losses are checked on the
+# point mass in test_learners): only `make test-full` runs them, to keep `make test` short.
+@pytest.mark.parametrize("algo", ["sac", pytest.param("td3", marks=pytest.mark.full),
+                                  pytest.param("ddpg", marks=pytest.mark.full)])
 def test_a_smoke_cell_of_each_off_policy_learner_finishes(tmp_path, algo):
     proc = run_cli(tmp_path, "task=gear", f"algo={algo}", "algo.init_random_frames=128", "sim.arm=floating",
                    "sim.gif=false")
