@@ -23,13 +23,16 @@ SEEDS = (1, 2, 3, 4)
 
 #: The launchers a sweep is stopped and resumed under: Hydra's basic one (the cells in this
 #: process, one after the other) and joblib's (two cells at a time in worker processes).
-LAUNCHERS = {"basic": ["hydra/launcher=basic"], "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]}
+#: Under basic each cell's frames are collected by 2 worker processes; under joblib by the
+#: cell's own process (2 cells at a time on 2 cores, one process each).
+LAUNCHERS = {"basic": ["hydra/launcher=basic", "budget.train_workers=2"],
+             "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "budget.train_workers=1"]}
 
 
 def sweep(tmp_path: Path, launcher: str = "basic") -> subprocess.Popen[str]:
-    """4 cells of 4 batches each, collected by 2 worker processes."""
+    """4 cells of 4 batches each."""
     args = [sys.executable, "-m", "kgad.run", "-m", f"seed={','.join(map(str, SEEDS))}", "budget=smoke",
-            "budget.total_frames=512", "budget.train_workers=2", "sim.gif=false", "quiet=true",
+            "budget.total_frames=512", "sim.gif=false", "quiet=true",
             f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep",
             f"hydra.sweep.dir={tmp_path}/multirun", *LAUNCHERS[launcher]]
     return subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
