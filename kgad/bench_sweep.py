@@ -29,7 +29,7 @@ from kgad.tracking import RUN
 
 #: Each launcher's overrides (``{jobs}``: the workers).
 LAUNCHERS = {
-    "basic": [],
+    "basic": ["hydra/launcher=basic"],  # the cells one by one in the sweep's process (the default is joblib)
     "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs={jobs}"],
     "ray_local": ["hydra/launcher=ray_local", "hydra.launcher.ray.init.num_cpus={jobs}",
                   "hydra.launcher.ray.remote.num_cpus=1"],

@@ -185,7 +185,7 @@ def resolve_cell(cfg: Config, strict: bool = True) -> Resolution:
 
 
 #: The evaluation figures a learning-curve point records (independent of the attempts per episode).
-CURVE_METRICS: tuple[str, ...] = ("eval/success_rate", "eval/lift_rate", "eval/damage_rate", "eval/grasp_reward")
+CURVE_METRICS: tuple[str, ...] = (RUN.success_rate, RUN.lift_rate, "eval/damage_rate", RUN.grasp_reward)
 
 
 def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callable[[TrainResult], None] | None:

@@ -315,7 +315,7 @@ def as_yaml(cfg: Config) -> str:
 def parallel_cells(per_cell: int | str) -> int:
     """How many cells of a sweep run at once on this machine: its usable cores over the cores a
     cell takes (``per_cell``: its budget.train_workers collector processes), at least 1. The
-    ``kgad_jobs`` resolver of ``hydra.launcher.n_jobs`` (conf/config.yaml)."""
+    ``kgad_jobs`` resolver of ``hydra.launcher.n_jobs`` (conf/hydra/launcher/cores.yaml)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return max(1, cores // max(1, int(per_cell)))
 

@@ -116,19 +116,24 @@ def _port_free(port: int) -> bool:
     return True
 
 
+def _write_private(path: Path, text: str) -> None:
+    """Write ``text`` to a file only its owner can read, from its creation on."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+
+
 def init_cluster(server: Server) -> bool:
     """Create the cluster (once): a superuser role :data:`ROLE` with a random password, password
     authentication for every connection. Returns whether it was created now."""
     if (server.pgdata / "PG_VERSION").is_file():
         return False
     bindir = pg_bindir()
-    server.root.mkdir(parents=True, exist_ok=True)
+    server.root.mkdir(mode=0o755 if os.geteuid() == 0 else 0o700, parents=True, exist_ok=True)
     password = secrets.token_urlsafe(24)
     pwfile = server.root / "initdb.pw"
-    pwfile.write_text(password + "\n")
-    server.pgpass.write_text(f"127.0.0.1:{server.pg_port}:*:{ROLE}:{password}\n")
-    for path in (pwfile, server.pgpass):
-        path.chmod(0o600)
+    _write_private(pwfile, password + "\n")
+    _write_private(server.pgpass, f"127.0.0.1:{server.pg_port}:*:{ROLE}:{password}\n")
     if os.geteuid() == 0:  # PostgreSQL runs as DB_ACCOUNT: it owns its files
         shutil.chown(server.root, DB_ACCOUNT)
         for path in (pwfile, server.pgpass):
@@ -194,14 +199,13 @@ def mlflow_command(server: Server) -> list[str]:
 @contextmanager
 def running(server: Server, ready_timeout: float = 120.0) -> Iterator[subprocess.Popen[bytes]]:
     """PostgreSQL and the MLflow server, up (``/health`` answers) while inside, both stopped after."""
-    if not _port_free(server.port) and server.host in ("127.0.0.1", "localhost"):
-        raise ServerError(f"port {server.port} on {server.host} is taken: stop what holds it or choose "
-                          f"another with --port")
+    if not _port_free(server.port):  # else another server's /health would answer for this one
+        raise ServerError(f"port {server.port} is taken: stop what holds it or choose another with --port")
     init_cluster(server)
     server.artifacts.mkdir(parents=True, exist_ok=True)
-    start_postgres(server)
     proc: subprocess.Popen[bytes] | None = None
     try:
+        start_postgres(server)
         with open(server.root / "mlflow.log", "ab") as log:
             proc = subprocess.Popen(mlflow_command(server), stdout=log, stderr=subprocess.STDOUT, env=_env(server),
                                     start_new_session=True)
@@ -242,13 +246,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                     allowed_hosts=args.allowed_hosts)
     stop = {"signal": 0}
 
-    def on_signal(signum: int, frame: object) -> None:
+    def interrupt(signum: int, frame: object) -> None:  # while starting: unwind, stopping what started
+        raise KeyboardInterrupt
+
+    def on_signal(signum: int, frame: object) -> None:  # once up: leave the wait loop
         stop["signal"] = signum
 
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, interrupt)
     try:
         with running(server) as proc:
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                signal.signal(sig, on_signal)
             print(f"kgad.server: ready: tracking.uri={server.uri} (use tracking=server); PostgreSQL "
                   f"{server.backend_store_uri}, artifacts in {server.artifacts}; Ctrl-C stops both", flush=True)
             while proc.poll() is None and not stop["signal"]:
@@ -260,6 +269,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ServerError as err:
         print(f"kgad.server: error: {err}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("kgad.server: stopped while starting", file=sys.stderr)
+        return 130
     print("kgad.server: stopped (MLflow server and PostgreSQL)", file=sys.stderr)
     return 0
 

@@ -52,15 +52,20 @@ def sweep_cells(config: DictConfig) -> list[list[str]]:
 USAGE_ERROR = 2
 
 
-def refuse_bad_cells(cells: list[list[str]], config_name: str) -> None:
-    """Type every cell's config before the first starts (:func:`kgad.config.typed`: the checks
+def refuse_bad_cells(cells: list[list[str]], config_name: str, uri: str) -> None:
+    """Check the sweep's tracking store ``uri`` once, then type every cell's config before the first starts (:func:`kgad.config.typed`: the checks
     of a single cell's command line); if any is refused, print each refused cell with its
     message and exit with :data:`USAGE_ERROR`: no cell runs, no run is created. What needs the
     graph (a design value outside its feasible range) is refused when its cell resolves."""
     from hydra import compose
 
-    from kgad.config import ConfigError, typed
+    from kgad.config import ConfigError, check_tracking_uri, typed
 
+    try:  # once: a server that does not answer would be asked again for every cell
+        check_tracking_uri(uri)
+    except ConfigError as err:
+        print(f"kgad.run: error: {err}; no cell of the sweep was started", file=sys.stderr, flush=True)
+        sys.exit(USAGE_ERROR)
     if len(cells) > 10:
         print(f"sweep: checking the configs of its {len(cells)} cells before the first starts", file=sys.stderr,
               flush=True)
@@ -90,11 +95,11 @@ class SweepRun(Callback):
 
         uri, experiment = config.tracking.uri, config.tracking.experiment
         cells = sweep_cells(config)
-        refuse_bad_cells(cells, config.hydra.job.config_name)
+        refuse_bad_cells(cells, config.hydra.job.config_name, uri)
         client, exp_id = tracking.open_experiment(uri, experiment)
         run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
             RUN.sweep: "true", "sweep_dir": str(Path(config.hydra.sweep.dir).resolve()),
-            "overrides": " ".join(config.hydra.overrides.task), "cells": str(len(cells)),
+            "overrides": " ".join(config.hydra.overrides.task), RUN.sweep_cells: str(len(cells)),
         })
         client.log_text(run.info.run_id, "\n".join(" ".join(c) for c in cells) + "\n", "cells.txt")
         client.log_text(run.info.run_id, OmegaConf.to_yaml(config.hydra.sweeper), "sweeper.yaml")
@@ -206,13 +211,14 @@ def stopping(sweep_dir: str | Path) -> bool:
     return (Path(sweep_dir) / STOP_FILE).is_file()
 
 
-def _running_cells(sweep_dir: str | Path, uri: str) -> int:
+def _running_cells(sweep_dir: str | Path, uri: str) -> list[Any]:
+    """The sweep's cell runs that are RUNNING (with their client), or [] without a parent run."""
     found = _parent(sweep_dir, uri)
     if found is None:
-        return 0
+        return []
     client, parent, run = found
-    return len(client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}' "
-                                  "and attributes.status = 'RUNNING'"))
+    return [(client, child) for child in client.search_runs(
+        [run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}' and attributes.status = 'RUNNING'")]
 
 
 #: The process name of a Ray worker running a cell (the Ray launcher's task, ``_run_job``).
@@ -243,12 +249,7 @@ def _name(proc: Any) -> str:
 def _end_running_cells(sweep_dir: str | Path, uri: str, signame: str) -> None:
     """End KILLED the sweep's cell runs still RUNNING after the grace (a worker that died
     before it could end its run): no run is left RUNNING by a stopped sweep."""
-    found = _parent(sweep_dir, uri)
-    if found is None:
-        return
-    client, parent, run = found
-    for child in client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}' "
-                                    "and attributes.status = 'RUNNING'"):
+    for client, child in _running_cells(sweep_dir, uri):
         with contextlib.suppress(Exception):
             client.set_tag(child.info.run_id, RUN.error, f"Interrupted: stopped by {signame} (the sweep ended the run: "
                                                        "its worker did not)")
@@ -291,7 +292,7 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
     if found is None:
         return
     client, parent, run = found
-    total = int(run.data.tags.get("cells", "0"))
+    total = int(run.data.tags.get(RUN.sweep_cells, "0"))
     children = client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}'",
                                   max_results=50_000)
     status = [c.info.status for c in children]

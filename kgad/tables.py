@@ -27,9 +27,9 @@ GROUP_TAGS: tuple[str, ...] = (RUN.task, RUN.algo, RUN.kg_prior, RUN.mechanisms,
 #: The metrics of a row (mean and standard deviation over its seeds), with their column titles.
 COLUMNS: dict[str, str] = {
     RUN.success_rate: "success",
-    "eval/lift_rate": "lift",
+    RUN.lift_rate: "lift",
     RUN.objective: "eval reward",
-    "eval/grasp_reward": "grasp reward",
+    RUN.grasp_reward: "grasp reward",
     # the base controller alone on the same attempts (action_prior cells): what the learner adds
     "base/success_rate": "base success",
     "base/grasp_reward": "base grasp reward",

@@ -52,9 +52,12 @@ class RunContract:
     error_type: str = "error_type"
     parent: str = "mlflow.parentRunId"  #: MLflow's own: the UI nests a sweep's cells under it
     sweep: str = "kgad.sweep"  #: marks a sweep's parent run (no cell: tables and write-back skip it)
+    sweep_cells: str = "cells"  #: a sweep's parent run: how many cells the sweep has
     # metrics
-    objective: str = "eval/avg_reward"  #: the evaluation reward per grasp (the sweepers' objective)
+    objective: str = "eval/avg_reward"  #: the evaluation reward per episode, its grasps summed (the sweepers' objective)
     success_rate: str = "eval/success_rate"
+    lift_rate: str = "eval/lift_rate"
+    grasp_reward: str = "eval/grasp_reward"  #: the evaluation reward per grasp
     frames: str = "train/frames"  #: the frames the learner really trained on
     # artifacts
     config_file: str = "config.yaml"
