@@ -1,0 +1,202 @@
+"""Logged runs as a file in the repository: ``python -m kgad.archive export | import``.
+
+A tracking store lives on one machine (``mlflow.db``) and is not committed; the runs behind the
+README's tables must outlive it. ``export`` writes an experiment's runs to a JSON-lines bundle
+(``experiments/runs/<experiment>.jsonl``, one run a line: its name, status, times, tags, params,
+every metric's full history and its small text artifacts); ``import`` recreates them in any store,
+so ``mlflow ui`` shows them and :mod:`kgad.tables` reads them as it reads runs made there.
+
+- **Nothing is duplicated.** An imported run carries its original id (tag :data:`ARCHIVED_ID`);
+  a run whose id, or original id, is already in the target experiment is skipped, so importing
+  twice, or into the store the runs came from, adds nothing. A sweep's parent run keeps its
+  children (``mlflow.parentRunId`` is mapped to the parent's new id).
+- **What is left out:** binary and large artifacts (policies, images, videos); each run's line
+  names them (``artifacts_left_out``). Text artifacts up to :data:`MAX_TEXT_ARTIFACT` bytes travel.
+- A resumed sweep skips a cell whose ``config_hash`` has a FINISHED run, imported or not: import
+  the bundle, then run the sweep from the commit the runs name (tag ``git_commit``).
+
+The last stdout line is JSON (what was written or imported).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from kgad.tracking import RUN, open_experiment, sqlite_path
+
+if TYPE_CHECKING:
+    from mlflow.tracking import MlflowClient
+
+#: The tag of an imported run that holds the id it had in the store it was exported from.
+ARCHIVED_ID = "kgad.archived_id"
+#: The largest text artifact a bundle carries (bytes); larger ones are named, not carried.
+MAX_TEXT_ARTIFACT = 256 * 1024
+#: Where the bundles of the README's experiments live.
+BUNDLE_DIR = Path(__file__).resolve().parent.parent / "experiments" / "runs"
+_TEXT_SUFFIXES = (".yaml", ".yml", ".json", ".txt", ".csv", ".md")
+_BATCH = 1000  # MLflow's most metrics per log_batch call (and 100 params)
+
+
+def _artifacts(client: MlflowClient, run_id: str, path: str | None = None) -> Iterator[tuple[str, int]]:
+    for item in client.list_artifacts(run_id, path):
+        if item.is_dir:
+            yield from _artifacts(client, run_id, item.path)
+        else:
+            yield item.path, int(item.file_size or 0)
+
+
+def export_runs(uri: str, experiment: str) -> list[dict[str, Any]]:
+    """Every run of ``experiment`` in the store ``uri`` as a JSON-ready record, oldest first."""
+    from mlflow.tracking import MlflowClient
+
+    store = sqlite_path(uri)
+    if store is not None and not store.is_file():
+        raise SystemExit(f"kgad.archive: --tracking-uri {uri} names no SQLite file (nothing to export)")
+    client = MlflowClient(tracking_uri=uri)
+    found = client.get_experiment_by_name(experiment)
+    if found is None:
+        raise SystemExit(f"kgad.archive: no experiment {experiment!r} in {uri}")
+    runs = client.search_runs([found.experiment_id], max_results=50_000, order_by=["attributes.start_time ASC"])
+    records = []
+    with tempfile.TemporaryDirectory(prefix="kgad-archive-") as tmp:
+        for run in runs:
+            run_id = run.info.run_id
+            metrics = {key: [[m.step, m.timestamp, m.value] for m in client.get_metric_history(run_id, key)]
+                       for key in sorted(run.data.metrics)}
+            texts, left_out = {}, []
+            for path, size in _artifacts(client, run_id):
+                if path.endswith(_TEXT_SUFFIXES) and size <= MAX_TEXT_ARTIFACT:
+                    local = client.download_artifacts(run_id, path, tmp)
+                    texts[path] = Path(local).read_text(errors="replace")
+                else:
+                    left_out.append(path)
+            records.append({
+                "run_id": run.data.tags.get(ARCHIVED_ID, run_id),
+                "run_name": run.info.run_name,
+                "status": run.info.status,
+                "start_time": run.info.start_time,
+                "end_time": run.info.end_time,
+                "tags": {k: v for k, v in sorted(run.data.tags.items()) if k != ARCHIVED_ID},
+                "params": dict(sorted(run.data.params.items())),
+                "metrics": metrics,
+                "artifacts": texts,
+                "artifacts_left_out": sorted(left_out),
+            })
+    return records
+
+
+def write_bundle(records: list[dict[str, Any]], path: Path) -> None:
+    """Write the records, one JSON object a line, atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
+    tmp.replace(path)
+
+
+def read_bundle(path: Path) -> list[dict[str, Any]]:
+    """The records of a bundle; a line that is no run record is refused with its number."""
+    records = []
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as err:
+            raise SystemExit(f"kgad.archive: {path}:{number} is not JSON ({err})") from None
+        missing = [k for k in ("run_id", "status", "tags", "params", "metrics") if k not in record]
+        if missing:
+            raise SystemExit(f"kgad.archive: {path}:{number} is no run record (missing {', '.join(missing)})")
+        records.append(record)
+    return records
+
+
+def import_runs(records: list[dict[str, Any]], uri: str, experiment: str) -> dict[str, int]:
+    """Recreate the records as runs of ``experiment`` in ``uri``; those already there are skipped.
+    Parents are created before their children, so a sweep's cells nest under it again."""
+    from mlflow.entities import Metric, Param
+
+    client, exp_id = open_experiment(uri, experiment)
+    present = {r.info.run_id for r in client.search_runs([exp_id], max_results=50_000)}
+    present |= {r.data.tags[ARCHIVED_ID] for r in client.search_runs([exp_id], max_results=50_000)
+                if ARCHIVED_ID in r.data.tags}
+    new_id = {rid: rid for rid in present}  # a parent already here keeps its id
+    ordered = sorted(records, key=lambda r: RUN.parent in r["tags"])  # parents (no parent tag) first
+    added = skipped = 0
+    for record in ordered:
+        if record["run_id"] in present:
+            skipped += 1
+            continue
+        tags = dict(record["tags"])
+        tags[ARCHIVED_ID] = record["run_id"]
+        if RUN.parent in tags:
+            tags[RUN.parent] = new_id.get(tags[RUN.parent], tags[RUN.parent])
+        tags.pop("mlflow.runName", None)
+        run = client.create_run(exp_id, start_time=record.get("start_time"), tags=tags,
+                                 run_name=record.get("run_name"))
+        run_id = run.info.run_id
+        new_id[record["run_id"]] = run_id
+        params = [Param(k, v) for k, v in record["params"].items()]
+        for i in range(0, len(params), 100):
+            client.log_batch(run_id, params=params[i : i + 100])
+        points = [Metric(key, value, timestamp, step)
+                  for key, history in record["metrics"].items() for step, timestamp, value in history]
+        for i in range(0, len(points), _BATCH):
+            client.log_batch(run_id, metrics=points[i : i + _BATCH])
+        for path, text in record.get("artifacts", {}).items():
+            client.log_text(run_id, text, path)
+        client.set_terminated(run_id, record["status"], end_time=record.get("end_time"))
+        added += 1
+    return {"added": added, "skipped": skipped}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m kgad.archive", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    exp = sub.add_parser("export", help="write an experiment's runs to a bundle")
+    exp.add_argument("--tracking-uri", default="sqlite:///mlflow.db")
+    exp.add_argument("--experiment", required=True)
+    exp.add_argument("--out", type=Path, help="the bundle (default experiments/runs/<experiment>.jsonl)")
+    exp.add_argument("--missing-ok", action="store_true", help="an experiment not in the store writes nothing (exit 0)")
+    imp = sub.add_parser("import", help="recreate a bundle's runs in a store (those already there are skipped)")
+    imp.add_argument("bundle", type=Path, nargs="+")
+    imp.add_argument("--tracking-uri", default="sqlite:///mlflow.db")
+    imp.add_argument("--experiment", help="the experiment to import into (default: the bundle's file name)")
+    args = parser.parse_args(argv)
+
+    if args.command == "export":
+        try:
+            records = export_runs(args.tracking_uri, args.experiment)
+        except SystemExit as err:
+            if not (args.missing_ok and str(err).startswith("kgad.archive: no experiment")):
+                raise
+            print(f"{err} (nothing written)", file=sys.stderr)
+            print(json.dumps({"bundle": None, "runs": 0}))
+            return 0
+        out = args.out or BUNDLE_DIR / f"{args.experiment}.jsonl"
+        write_bundle(records, out)
+        counts: dict[str, int] = {}
+        for r in records:
+            counts[r["status"]] = counts.get(r["status"], 0) + 1
+        print(json.dumps({"bundle": str(out), "runs": len(records), "status": counts}))
+        return 0
+    missing = [str(b) for b in args.bundle if not b.is_file()]
+    if missing:
+        raise SystemExit(f"kgad.archive: no bundle file {', '.join(missing)}")
+    result = {}
+    for bundle in args.bundle:
+        experiment = args.experiment or bundle.stem
+        result[experiment] = import_runs(read_bundle(bundle), args.tracking_uri, experiment)
+        print(f"{bundle}: {result[experiment]['added']} runs added, {result[experiment]['skipped']} already there",
+              file=sys.stderr)
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

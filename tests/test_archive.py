@@ -1,0 +1,107 @@
+"""A bundle of logged runs round-trips: exported from one store and imported into a fresh one, the
+runs keep their status, tags, params, metric histories, text artifacts and nesting, build the same
+table, and importing again adds nothing."""
+
+from __future__ import annotations
+
+import json
+
+import mlflow
+import pytest
+from mlflow.tracking import MlflowClient
+
+from kgad.archive import ARCHIVED_ID, export_runs, import_runs, main, read_bundle, write_bundle
+from kgad.tables import markdown, rows
+from kgad.tracking import RUN
+
+
+def cell(client: MlflowClient, exp: str, parent: str, seed: int, status: str = "FINISHED") -> str:
+    run = client.create_run(exp, run_name=f"cell-{seed}", tags={
+        RUN.task: "egg", RUN.algo: "ppo", RUN.kg_prior: "on", RUN.budget: "paper", RUN.parameter: "length",
+        RUN.value: "0.041", RUN.mechanisms: "bounds", RUN.seed: str(seed), RUN.parent: parent,
+        RUN.config_hash: f"hash{seed}"})
+    rid = run.info.run_id
+    client.log_param(rid, "algo.lr", "0.0003")
+    for step in (0, 8192, 16384):  # a learning curve: three points of one metric
+        client.log_metric(rid, "eval/curve_success_rate", step / 16384 * seed / 3, step=step)
+    client.log_metric(rid, RUN.success_rate, seed / 4)
+    client.log_text(rid, "task: egg\n", RUN.config_file)
+    client.log_text(rid, "\x00binary", "policy.bin")  # not a text artifact: named, not carried
+    client.set_terminated(rid, status)
+    return rid
+
+
+@pytest.fixture
+def source(tmp_path):
+    uri = f"sqlite:///{tmp_path}/a.db"
+    client = MlflowClient(tracking_uri=uri)
+    exp = client.create_experiment("mechanisms")
+    parent = client.create_run(exp, run_name="sweep", tags={RUN.sweep: "1"}).info.run_id
+    for seed in (1, 2):
+        cell(client, exp, parent, seed)
+    cell(client, exp, parent, 3, status="KILLED")
+    client.set_terminated(parent, "FINISHED")
+    yield uri
+    mlflow.set_tracking_uri(None)
+
+
+def test_a_bundle_recreates_the_runs_and_their_table_in_a_fresh_store(source, tmp_path):
+    bundle = tmp_path / "mechanisms.jsonl"
+    write_bundle(export_runs(source, "mechanisms"), bundle)
+    target = f"sqlite:///{tmp_path}/b.db"
+    assert import_runs(read_bundle(bundle), target, "mechanisms") == {"added": 4, "skipped": 0}
+
+    client = MlflowClient(tracking_uri=target)
+    exp = client.get_experiment_by_name("mechanisms").experiment_id
+    runs = {r.info.run_name: r for r in client.search_runs([exp])}
+    assert sorted(runs) == ["cell-1", "cell-2", "cell-3", "sweep"]
+    assert runs["cell-3"].info.status == "KILLED" and runs["cell-1"].info.status == "FINISHED"
+    for name in ("cell-1", "cell-2", "cell-3"):  # nested under the parent's new id
+        assert runs[name].data.tags[RUN.parent] == runs["sweep"].info.run_id
+    curve = client.get_metric_history(runs["cell-2"].info.run_id, "eval/curve_success_rate")
+    assert [(m.step, round(m.value, 6)) for m in curve] == [(0, 0.0), (8192, round(1 / 3, 6)), (16384, round(2 / 3, 6))]
+    assert runs["cell-1"].data.params["algo.lr"] == "0.0003"
+    listed = [a.path for a in client.list_artifacts(runs["cell-1"].info.run_id)]
+    assert listed == [RUN.config_file]
+    assert markdown(rows(target, "mechanisms")) == markdown(rows(source, "mechanisms"))
+
+    record = read_bundle(bundle)[1]
+    assert record["artifacts_left_out"] == ["policy.bin"]
+
+
+def test_importing_twice_or_into_the_source_store_adds_nothing(source, tmp_path):
+    records = export_runs(source, "mechanisms")
+    assert import_runs(records, source, "mechanisms") == {"added": 0, "skipped": 4}
+    target = f"sqlite:///{tmp_path}/b.db"
+    import_runs(records, target, "mechanisms")
+    assert import_runs(records, target, "mechanisms") == {"added": 0, "skipped": 4}
+    again = export_runs(target, "mechanisms")  # a re-export names the original ids, not the new ones
+    assert sorted(r["run_id"] for r in again) == sorted(r["run_id"] for r in records)
+    assert all(ARCHIVED_ID not in r["tags"] for r in again)
+
+
+def test_the_cli_exports_and_imports_and_ends_with_json(source, tmp_path, capsys):
+    bundle = tmp_path / "out" / "mechanisms.jsonl"
+    assert main(["export", "--tracking-uri", source, "--experiment", "mechanisms", "--out", str(bundle)]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["status"] == {"FINISHED": 3, "KILLED": 1}
+    target = f"sqlite:///{tmp_path}/c.db"
+    assert main(["import", str(bundle), "--tracking-uri", target]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1]) == {"mechanisms": {"added": 4, "skipped": 0}}
+
+
+def test_a_malformed_bundle_or_a_missing_one_is_refused_by_line(tmp_path):
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"run_id": "a", "status": "FINISHED", "tags": {}, "params": {}, "metrics": {}}\n{"run_id": \n')
+    with pytest.raises(SystemExit, match=r"bad.jsonl:2 is not JSON"):
+        read_bundle(bad)
+    bad.write_text('{"run_id": "a"}\n')
+    with pytest.raises(SystemExit, match=r"bad.jsonl:1 is no run record \(missing status, tags, params, metrics\)"):
+        read_bundle(bad)
+    with pytest.raises(SystemExit, match="no bundle file"):
+        main(["import", str(tmp_path / "none.jsonl"), "--tracking-uri", f"sqlite:///{tmp_path}/d.db"])
+
+
+def test_exporting_from_a_store_that_is_not_there_creates_nothing(tmp_path):
+    with pytest.raises(SystemExit, match="names no SQLite file"):
+        export_runs(f"sqlite:///{tmp_path}/none.db", "mechanisms")
+    assert not (tmp_path / "none.db").exists()
