@@ -1,0 +1,5 @@
+import sys
+
+from kgad.extract.cli import main
+
+sys.exit(main())
