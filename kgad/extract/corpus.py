@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from itertools import permutations
 from pathlib import Path
 
-from kgad.extract.schema import ENTITY_TYPES, NONE, OUTSIDE, RELATIONS, SPLITS, STYLES
+from kgad.extract.schema import ENTITY_TYPES, NONE, OUTSIDE, RELATION_LABELS, RELATIONS, SPLITS, STYLES, TAGS
 
 CORPORA = Path(__file__).resolve().parent.parent.parent / "corpora"
 
@@ -62,7 +62,8 @@ _BULLET = re.compile(r"^(?:[-•*▪◦]|\d+[.)]|[a-z]\))\s+")
 _TABLE_ROW = re.compile(r"\|.*\||\t\S.*\t")
 _ABBREVIATIONS = ("e.g.", "i.e.", "fig.", "figs.", "eq.", "eqs.", "approx.", "etc.", "vs.", "no.", "cf.", "al.",
                   "ca.", "min.", "max.", "resp.", "incl.", "approx.", "dia.", "nom.")
-_QUOTES = str.maketrans({"‘": "'", "’": "'", "“": '"', "”": '"', " ": " ", " ": " ", "­": ""})
+_QUOTES = str.maketrans({"\u2018": "'", "\u2019": "'", "\u201c": '"', "\u201d": '"', "\u00a0": " ", "\u202f": " ",
+                         "\u00ad": ""})
 
 
 def _normal(line: str) -> str:
@@ -136,7 +137,7 @@ def _paragraphs(text: str) -> list[str]:
     return out
 
 
-def _sentences(paragraph: str) -> list[str]:
+def sentences(paragraph: str) -> list[str]:
     """A paragraph cut into sentences at . ! ? before a capital or a digit, not after an
     abbreviation, an initial or a decimal point."""
     paragraph = _FIG_REF.sub("", _CITATION.sub("", paragraph))
@@ -155,7 +156,7 @@ def _sentences(paragraph: str) -> list[str]:
 
 def clean(text: str) -> list[str]:
     """A raw document's main text as sentences, one string each (the paper's 3.2.1 cleaning)."""
-    return [s for paragraph in _paragraphs(text) for s in _sentences(paragraph)]
+    return [s for paragraph in _paragraphs(text) for s in sentences(paragraph)]
 
 
 # ---------------------------------------------------------------- annotations
@@ -291,10 +292,14 @@ def parse_ann(path: Path) -> Document:
 # ---------------------------------------------------------------- the whole corpus
 
 
-def documents(root: Path = CORPORA) -> list[Document]:
-    """Every annotated document, checked against its raw document's cleaned sentences."""
+def documents(root: Path = CORPORA, names: Iterable[str] | None = None) -> list[Document]:
+    """Every annotated document (or those named), checked against its raw document's cleaned sentences."""
     docs = []
-    for ann in sorted((root / "annotated").glob("*.ann")):
+    files = sorted((root / "annotated").glob("*.ann")) if names is None else \
+        [root / "annotated" / f"{n}.ann" for n in names]
+    for ann in files:
+        if not ann.is_file():
+            raise CorpusError(f"no annotation file {ann}")
         doc = parse_ann(ann)
         raw = root / "raw" / f"{doc.name}.txt"
         if not raw.is_file():
@@ -383,3 +388,50 @@ def build(root: Path = CORPORA) -> dict[str, dict[str, dict[str, int]]]:
     table = counts(docs, splits)
     (root / "counts.json").write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
     return table
+
+
+# ---------------------------------------------------------------- reading the split files
+
+
+def read_conll(path: Path) -> list[tuple[list[str], list[str]]]:
+    """The (tokens, tags) of each sentence of a CoNLL file; a malformed line is refused by number."""
+    sentences: list[tuple[list[str], list[str]]] = []
+    tokens: list[str] = []
+    tags: list[str] = []
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            if tokens:
+                sentences.append((tokens, tags))
+                tokens, tags = [], []
+            continue
+        parts = line.split("\t")
+        if len(parts) != 2:
+            raise CorpusError(f"{path}:{number}: a CoNLL line is 'token<TAB>tag', not {line!r}")
+        if parts[1] not in TAGS:
+            raise CorpusError(f"{path}:{number}: unknown tag {parts[1]!r} (allowed: {', '.join(TAGS)})")
+        tokens.append(parts[0])
+        tags.append(parts[1])
+    if tokens:
+        sentences.append((tokens, tags))
+    return sentences
+
+
+def read_relations(path: Path) -> list[dict]:
+    """The entity pairs of a relation JSONL file; a malformed line is refused by number."""
+    out = []
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            item = json.loads(line)
+            n = len(item["tokens"])
+            for side in ("head", "tail"):
+                span = item[side]
+                if not 0 <= span["start"] < span["end"] <= n or span["type"] not in ENTITY_TYPES:
+                    raise ValueError(f"{side} {span} is not a span of the {n} tokens with a known type")
+            if item["relation"] not in RELATION_LABELS:
+                raise ValueError(f"relation {item['relation']!r} is not one of {', '.join(RELATION_LABELS)}")
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+            raise CorpusError(f"{path}:{number}: not a relation example ({err})") from None
+        out.append(item)
+    return out

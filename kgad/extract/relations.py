@@ -1,0 +1,300 @@
+"""Relation classifiers over an entity pair of one sentence (9 labels: the 8 relations, NONE).
+
+The input marks which pair is asked: typed markers around the head and the tail
+(``<h:PARAMETER> finger length </h>``), and each word's distance to the head and to the tail
+(position embeddings, clipped). Then:
+
+- ``bilstm_att`` (the paper's, its eqs. 8-15): randomly initialised word embeddings and the two
+  position embeddings into a BiLSTM (eq. 8, states h_i); a relation-based attention per relation
+  k with a trainable relation embedding r_k and the sentence's global representation s_g (the
+  mean of the h_i): e_ik = v^T tanh(W_h h_i + W_r r_k + W_g s_g), alpha_ik = softmax_i(e_ik),
+  s_k = sum_i alpha_ik h_i (eqs. 9-12); relation gating g_k = sigmoid(W_z [s_g ; s_k] + b_z),
+  u_k = g_k * tanh(W_1 s_g + b_1) + (1 - g_k) * tanh(W_2 s_k + b_2) (eqs. 13-14); each word's final
+  representation h_i ; u_k (eq. 15), read at the head's and the tail's start markers, scores
+  relation k; NONE is scored from the same words with s_g.
+- ``bilstm`` (a baseline): the same input and BiLSTM, the head's and tail's markers and a max
+  pool over the sentence into a linear classifier: no attention, no gating.
+- ``features`` (a baseline): a logistic regression over hand-made features (the two types, their
+  order, the distance, the words between, the words around).
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import random
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from kgad.extract.schema import ENTITY_TYPES, NONE, RELATION_LABELS, RELATIONS
+from kgad.extract.training import Progress, best_of
+
+Example = dict[str, Any]  #: a line of the relation JSONL (tokens, head, tail, relation)
+MARKERS = ("</h>", "</t>", *(f"<h:{t}>" for t in ENTITY_TYPES), *(f"<t:{t}>" for t in ENTITY_TYPES))
+
+
+def marked(example: Example) -> tuple[list[str], int, int, list[int], list[int]]:
+    """The words with typed markers around the head and the tail, the positions of the head's and
+    the tail's opening markers, and each word's distance to the head and to the tail."""
+    head, tail = example["head"], example["tail"]
+    words: list[str] = []
+    at = {"h": 0, "t": 0}
+    for i, token in enumerate(example["tokens"]):
+        for side, span in (("h", head), ("t", tail)):
+            if i == span["start"]:
+                at[side] = len(words)
+                words.append(f"<{side}:{span['type']}>")
+        words.append(token.lower())
+        for side, span in (("h", head), ("t", tail)):
+            if i == span["end"] - 1:
+                words.append(f"</{side}>")
+
+    def distance(j: int, start: int, end: int) -> int:
+        return 0 if start <= j <= end else (j - start if j < start else j - end)
+
+    close = {s: next(j for j in range(at[s], len(words)) if words[j] == f"</{s}>") for s in ("h", "t")}
+    to_head = [distance(j, at["h"], close["h"]) for j in range(len(words))]
+    to_tail = [distance(j, at["t"], close["t"]) for j in range(len(words))]
+    return words, at["h"], at["t"], to_head, to_tail
+
+
+@dataclass
+class RelationConfig:
+    """How a relation classifier is built and trained (saved beside its weights)."""
+
+    kind: str = "bilstm_att"  #: bilstm_att (the paper's) | bilstm | features
+    epochs: int = 30
+    batch: int = 32
+    lr: float = 2e-3
+    word_dim: int = 100
+    position_dim: int = 20
+    max_distance: int = 30  #: positions beyond are clipped
+    hidden: int = 128  #: LSTM units per direction
+    relation_dim: int = 64  #: the relation embeddings r_k
+    attention_dim: int = 128
+    dropout: float = 0.3
+    seed: int = 0
+
+
+class _Encoder(nn.Module):
+    """Words and two position embeddings into a BiLSTM: the states h_i (eq. 8)."""
+
+    def __init__(self, vocab: list[str], cfg: RelationConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.vocab = {w: i + 2 for i, w in enumerate(vocab)}  # 0 pad, 1 unknown
+        self.words = nn.Embedding(len(vocab) + 2, cfg.word_dim, padding_idx=0)
+        self.to_head = nn.Embedding(2 * cfg.max_distance + 1, cfg.position_dim)
+        self.to_tail = nn.Embedding(2 * cfg.max_distance + 1, cfg.position_dim)
+        self.lstm = nn.LSTM(cfg.word_dim + 2 * cfg.position_dim, cfg.hidden, batch_first=True, bidirectional=True)
+        self.dropout = nn.Dropout(cfg.dropout)
+
+    def forward(self, batch: list[Example]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        rows = [marked(e) for e in batch]
+        width = max(len(r[0]) for r in rows)
+        ids = torch.zeros(len(rows), width, dtype=torch.long)
+        dh = torch.zeros(len(rows), width, dtype=torch.long)
+        dt = torch.zeros(len(rows), width, dtype=torch.long)
+        m = self.cfg.max_distance
+        for b, (words, _, _, to_head, to_tail) in enumerate(rows):
+            ids[b, : len(words)] = torch.tensor([self.vocab.get(w, 1) for w in words])
+            dh[b, : len(words)] = torch.tensor([max(-m, min(m, d)) + m for d in to_head])
+            dt[b, : len(words)] = torch.tensor([max(-m, min(m, d)) + m for d in to_tail])
+        mask = ids != 0
+        x = self.dropout(torch.cat([self.words(ids), self.to_head(dh), self.to_tail(dt)], dim=-1))
+        h, _ = self.lstm(x)
+        h = self.dropout(h)
+        heads = torch.tensor([r[1] for r in rows])
+        tails = torch.tensor([r[2] for r in rows])
+        index = torch.arange(len(rows))
+        return h, mask, h[index, heads], h[index, tails]
+
+
+class AttentionGated(nn.Module):
+    """The paper's relation extractor: BiLSTM, relation-based attention, relation gating."""
+
+    def __init__(self, vocab: list[str], cfg: RelationConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.encoder = _Encoder(vocab, cfg)
+        d = 2 * cfg.hidden
+        k = len(RELATIONS)
+        self.relations = nn.Parameter(torch.randn(k, cfg.relation_dim) * 0.1)  # r_k
+        self.w_h = nn.Linear(d, cfg.attention_dim, bias=False)
+        self.w_r = nn.Linear(cfg.relation_dim, cfg.attention_dim, bias=False)
+        self.w_g = nn.Linear(d, cfg.attention_dim, bias=True)
+        self.v = nn.Linear(cfg.attention_dim, 1, bias=False)
+        self.gate = nn.Linear(2 * d, d)  # W_z, b_z (eq. 13)
+        self.w_1 = nn.Linear(d, d)  # eq. 14
+        self.w_2 = nn.Linear(d, d)
+        self.score = nn.Sequential(nn.Linear(3 * d, d), nn.Tanh(), nn.Linear(d, 1))  # [h_head ; h_tail ; u_k]
+        self.none = nn.Sequential(nn.Linear(3 * d, d), nn.Tanh(), nn.Linear(d, 1))  # [h_head ; h_tail ; s_g]
+
+    def forward(self, batch: list[Example]) -> torch.Tensor:
+        h, mask, head, tail = self.encoder(batch)  # h: (B, L, d)
+        weights = mask.unsqueeze(-1).float()
+        s_g = (h * weights).sum(1) / weights.sum(1)  # the global representation (B, d)
+        e = self.v(torch.tanh(self.w_h(h).unsqueeze(1) + self.w_r(self.relations)[None, :, None, :]
+                              + self.w_g(s_g)[:, None, None, :])).squeeze(-1)  # (B, K, L), eqs. 9-10
+        alpha = torch.softmax(e.masked_fill(~mask.unsqueeze(1), float("-inf")), dim=-1)  # eq. 11
+        s_k = torch.einsum("bkl,bld->bkd", alpha, h)  # eq. 12
+        s_gk = s_g.unsqueeze(1).expand_as(s_k)
+        g = torch.sigmoid(self.gate(torch.cat([s_gk, s_k], dim=-1)))  # eq. 13
+        u = g * torch.tanh(self.w_1(s_gk)) + (1 - g) * torch.tanh(self.w_2(s_k))  # eq. 14
+        k = u.shape[1]
+        pair = torch.cat([head, tail], dim=-1)
+        scores = self.score(torch.cat([pair.unsqueeze(1).expand(-1, k, -1), u], dim=-1)).squeeze(-1)  # eq. 15
+        none = self.none(torch.cat([pair, s_g], dim=-1))
+        return torch.cat([scores, none], dim=-1)  # (B, 9): RELATION_LABELS order
+
+
+class PlainBiLstm(nn.Module):
+    """The baseline: the same BiLSTM, no attention and no gating."""
+
+    def __init__(self, vocab: list[str], cfg: RelationConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.encoder = _Encoder(vocab, cfg)
+        d = 2 * cfg.hidden
+        self.out = nn.Sequential(nn.Linear(3 * d, d), nn.Tanh(), nn.Linear(d, len(RELATION_LABELS)))
+
+    def forward(self, batch: list[Example]) -> torch.Tensor:
+        h, mask, head, tail = self.encoder(batch)
+        pooled = h.masked_fill(~mask.unsqueeze(-1), float("-inf")).max(dim=1).values
+        return self.out(torch.cat([head, tail, pooled], dim=-1))
+
+
+class NeuralRelations:
+    """A neural relation classifier with its training loop."""
+
+    def __init__(self, net: AttentionGated | PlainBiLstm):
+        self.net = net
+        self.kind = net.cfg.kind
+
+    @torch.no_grad()
+    def predict(self, examples: list[Example], batch: int = 128) -> list[str]:
+        self.net.eval()
+        out: list[str] = []
+        for i in range(0, len(examples), batch):
+            out.extend(RELATION_LABELS[j] for j in self.net(examples[i : i + batch]).argmax(-1).tolist())
+        return out
+
+    def fit(self, train: list[Example], dev: list[Example], score: Any, progress: Progress) -> dict[str, float]:
+        cfg = self.net.cfg
+        rng = random.Random(cfg.seed)
+        torch.manual_seed(cfg.seed)
+        optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
+        labels = {r: i for i, r in enumerate(RELATION_LABELS)}
+
+        def epoch() -> float:
+            self.net.train()
+            order = list(train)
+            rng.shuffle(order)
+            total = 0.0
+            for i in range(0, len(order), cfg.batch):
+                part = order[i : i + cfg.batch]
+                gold = torch.tensor([labels[e["relation"]] for e in part])
+                loss = nn.functional.cross_entropy(self.net(part), gold)
+                optimizer.zero_grad()
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.net.parameters(), 5.0)
+                optimizer.step()
+                total += loss.item()
+                progress.step()
+            return total
+
+        return best_of(self.net, cfg.epochs, epoch, lambda: score(dev, self.predict(dev)), progress)
+
+    def save(self, folder: Path) -> None:
+        folder.mkdir(parents=True, exist_ok=True)
+        vocab = sorted(self.net.encoder.vocab, key=self.net.encoder.vocab.__getitem__)
+        (folder / "relations.json").write_text(json.dumps({"kind": self.kind, "config": asdict(self.net.cfg),
+                                                           "vocab": vocab}, indent=1))
+        torch.save(self.net.state_dict(), folder / "relations.pt")
+
+
+def _features(example: Example) -> dict[str, float]:
+    tokens = [t.lower() for t in example["tokens"]]
+    head, tail = example["head"], example["tail"]
+    first, second = (head, tail) if head["start"] < tail["start"] else (tail, head)
+    between = tokens[first["end"] : second["start"]]
+    gap = len(between)
+    feats = {f"types={head['type']}>{tail['type']}": 1.0, f"head={head['type']}": 1.0, f"tail={tail['type']}": 1.0,
+             f"order={'ht' if first is head else 'th'}": 1.0,
+             f"gap={min(gap, 10) if gap < 10 else '10+'}": 1.0,
+             f"headword={tokens[head['end'] - 1]}": 1.0, f"tailword={tokens[tail['end'] - 1]}": 1.0}
+    for w in between:
+        feats[f"between={w}"] = 1.0
+    for a, b in zip(between, between[1:], strict=False):
+        feats[f"between2={a}_{b}"] = 1.0
+    if first["start"] > 0:
+        feats[f"before={tokens[first['start'] - 1]}"] = 1.0
+    if second["end"] < len(tokens):
+        feats[f"after={tokens[second['end']]}"] = 1.0
+    return feats
+
+
+class FeatureRelations:
+    """The feature baseline: a logistic regression (scikit-learn) over :func:`_features`."""
+
+    kind = "features"
+
+    def __init__(self, model: Any = None):
+        self.model = model
+
+    def fit(self, train: list[Example], dev: list[Example], score: Any, progress: Progress) -> dict[str, float]:
+        from sklearn.feature_extraction import DictVectorizer
+        from sklearn.linear_model import LogisticRegression
+        from sklearn.pipeline import make_pipeline
+
+        self.model = make_pipeline(DictVectorizer(), LogisticRegression(max_iter=2000, C=3.0))
+        self.model.fit([_features(e) for e in train], [e["relation"] for e in train])
+        progress.step()
+        progress.close()
+        return {"best_epoch": 1.0, "dev_f1": score(dev, self.predict(dev))}
+
+    def predict(self, examples: list[Example]) -> list[str]:
+        return [str(p) for p in self.model.predict([_features(e) for e in examples])] if examples else []
+
+    def save(self, folder: Path) -> None:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "relations.json").write_text(json.dumps({"kind": self.kind}))
+        (folder / "features.pkl").write_bytes(pickle.dumps(self.model))
+
+
+def build(cfg: RelationConfig, train: list[Example]) -> NeuralRelations | FeatureRelations:
+    """An untrained classifier of ``cfg.kind`` with its vocabulary from ``train``."""
+    if cfg.kind == "features":
+        return FeatureRelations()
+    torch.manual_seed(cfg.seed)
+    vocab = sorted({w for e in train for w in marked(e)[0]} | set(MARKERS))
+    nets = {"bilstm_att": AttentionGated, "bilstm": PlainBiLstm}
+    if cfg.kind not in nets:
+        raise SystemExit(f"kgad.extract: relation model {cfg.kind!r} is not allowed "
+                         f"(allowed: bilstm_att, bilstm, features)")
+    return NeuralRelations(nets[cfg.kind](vocab, cfg))
+
+
+def load(folder: Path) -> NeuralRelations | FeatureRelations:
+    """A classifier saved by ``save``; a folder that holds none is refused by name."""
+    meta_file = folder / "relations.json"
+    if not meta_file.is_file():
+        raise SystemExit(f"kgad.extract: {folder} holds no trained relation classifier "
+                         f"(run: python -m kgad.extract train)")
+    meta = json.loads(meta_file.read_text())
+    if meta["kind"] == "features":
+        return FeatureRelations(pickle.loads((folder / "features.pkl").read_bytes()))  # noqa: S301 - our own file
+    cfg = RelationConfig(**meta["config"])
+    net = {"bilstm_att": AttentionGated, "bilstm": PlainBiLstm}[cfg.kind](meta["vocab"], cfg)
+    net.load_state_dict(torch.load(folder / "relations.pt", weights_only=True))
+    net.eval()
+    return NeuralRelations(net)
+
+
+def none_rate(examples: list[Example]) -> float:
+    """The share of NONE pairs (what always predicting NONE gets right, with F1 0)."""
+    return sum(e["relation"] == NONE for e in examples) / max(len(examples), 1)
