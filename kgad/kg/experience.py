@@ -30,16 +30,13 @@ says so in its sources.
 
 from __future__ import annotations
 
-import contextlib
 import datetime as dt
-import fcntl
 import hashlib
 import json
 import math
 import os
-import tempfile
 from collections import defaultdict
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,7 +46,8 @@ from rdflib import RDF, XSD, Literal, URIRef
 from rdflib.namespace import DCTERMS
 
 from kgad.design import PARAMETERS
-from kgad.kg.graph import DEFAULT_PATH, KGAD, GraphError, check, load_graph, prepare, rows
+from kgad.kg import store
+from kgad.kg.graph import KGAD, GraphError, load_graph, prepare, rows
 from kgad.kg.reasoning import _gripper, _object_node
 from kgad.tracking import RUN
 
@@ -328,82 +326,31 @@ class WriteResult:
 
 def target_file(path: str | os.PathLike[str] | None) -> Path:
     """Where experience is written: ``experience.ttl`` in the graph's folder, or the graph file."""
-    resolved = DEFAULT_PATH if path is None else Path(path).resolve()
-    return resolved / EXPERIENCE_FILE if resolved.is_dir() else resolved
+    return store.target_file(path, EXPERIENCE_FILE)
 
 
 def write_experience(
     experiences: Sequence[Experience], graph_path: str | os.PathLike[str] | None = None, source: str = ""
 ) -> WriteResult:
     """Add the experiences not yet in the graph at ``graph_path``; atomic, idempotent, one writer
-    at a time."""
+    at a time (:mod:`kgad.kg.store`)."""
     target = target_file(graph_path)
-    with _locked(target):
-        return _write_locked(experiences, graph_path, target, source)
-
-
-@contextlib.contextmanager
-def _locked(target: Path) -> Iterator[None]:
-    """Hold an exclusive lock on ``.<target stem>.lock`` beside the target (writers wait for each other)."""
-    lock = target.parent / f".{target.stem}.lock"
-    with open(lock, "a+") as fh:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
-
-
-def _write_locked(
-    experiences: Sequence[Experience], graph_path: str | os.PathLike[str] | None, target: Path, source: str
-) -> WriteResult:
-    graph = load_graph(graph_path)  # read under the lock: another writer's nodes are seen
-    added, unchanged = [], []
-    new = rdflib.Graph()
-    new.bind("kgad", KGAD)
-    new.bind("dcterms", DCTERMS)
-    for exp in experiences:
-        if (exp.iri(), RDF.type, KGAD.DesignExperience) in graph:
-            unchanged.append(exp)
-            continue
-        new += _triples(graph, exp, source or f"MLflow experiment {exp.experiment!r}")
-        added.append(exp)
-    if added:
-        _append_atomically(target, new, graph_path)
-    return WriteResult(target, added, unchanged)
-
-
-def _append_atomically(target: Path, new: rdflib.Graph, graph_path: str | os.PathLike[str] | None) -> None:
-    old = target.read_text(encoding="utf-8") if target.exists() else ""
-    header = "" if old else "# Design experience written back from experiments (python -m kgad.kg update).\n"
-    text = old + ("\n" if old and not old.endswith("\n") else "") + header + new.serialize(format="turtle")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    tmp = Path(tmp_name)
-    # mkstemp makes the file 0600: give it the target's mode (a new file: 0666 less the umask)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, (target.stat().st_mode & 0o7777) if target.exists() else (0o666 & ~umask))
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        _validate_with(target, tmp, graph_path)
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def _validate_with(target: Path, candidate: Path, graph_path: str | os.PathLike[str] | None) -> None:
-    """Parse and SHACL-check the graph as it would be with ``candidate`` in place of ``target``."""
-    resolved = DEFAULT_PATH if graph_path is None else Path(graph_path).resolve()
-    files = sorted(resolved.glob("*.ttl")) if resolved.is_dir() else [resolved]
-    files = [f for f in files if f.resolve() != target.resolve()] + [candidate]
-    graph = rdflib.Graph()
-    for file in files:
-        graph.parse(file, format="turtle")
-    check(graph)
+    with store.locked(target):
+        graph = load_graph(graph_path)  # read under the lock: another writer's nodes are seen
+        added, unchanged = [], []
+        new = rdflib.Graph()
+        new.bind("kgad", KGAD)
+        new.bind("dcterms", DCTERMS)
+        for exp in experiences:
+            if (exp.iri(), RDF.type, KGAD.DesignExperience) in graph:
+                unchanged.append(exp)
+                continue
+            new += _triples(graph, exp, source or f"MLflow experiment {exp.experiment!r}")
+            added.append(exp)
+        if added:
+            store.append_atomically(target, new, graph_path,
+                                    "# Design experience written back from experiments (python -m kgad.kg update).\n")
+        return WriteResult(target, added, unchanged)
 
 
 # --- reading experience back -------------------------------------------------------------------
