@@ -100,7 +100,8 @@ def _build(args: argparse.Namespace) -> int:
         if not files:
             raise SystemExit("kgad.extract build: no sentences (give --text or files, or write corpora/cleaned)")
         sources = [(str(f), f.read_text()) for f in files]
-    result = triples.add(args.graph, [(src, s) for src, text in sources for s in extractor.extract(text)])
+    result = triples.add(args.graph, [(src, s) for src, text in sources for s in extractor.extract(text)],
+                         extractor.info)
     for refused in result.refused:
         print(f"refused: {refused}", file=sys.stderr)
     print(json.dumps(result.as_dict()))

@@ -3,6 +3,7 @@ spans, and the relation classifier over every ordered pair of a sentence's entit
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,12 +56,16 @@ def split(text: str) -> list[str]:
 class Extractor:
     """A trained tagger and relation classifier, applied sentence by sentence."""
 
-    def __init__(self, tagger: Any, classifier: Any):
+    def __init__(self, tagger: Any, classifier: Any, info: dict[str, str] | None = None):
         self.tagger, self.classifier = tagger, classifier
+        self.info = info or {"tagger": tagger.kind, "classifier": classifier.kind}  #: what a graph's provenance names
 
     @classmethod
     def load(cls, models: Path, tagger: str = "bert_crf", classifier: str = "bilstm_att") -> Extractor:
-        return cls(ner.load(models / tagger), relations.load(models / classifier))
+        manifest = models / "manifest.json"
+        data = json.loads(manifest.read_text()).get("data", "") if manifest.is_file() else ""
+        return cls(ner.load(models / tagger), relations.load(models / classifier),
+                   {"tagger": tagger, "classifier": classifier, "data": data, "models": str(models)})
 
     def extract(self, text: str) -> list[Extracted]:
         found, offsets = [], []

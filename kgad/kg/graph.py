@@ -52,6 +52,7 @@ class Violation:
     path: str
     message: str
     severity: str = "Violation"
+    value: str = ""  #: the offending value (sh:value), where the shape names one
 
     def __str__(self) -> str:
         return f"{self.focus} {self.path}: {self.message}"
@@ -184,9 +185,10 @@ def _parse(files: list[Path]) -> KnowledgeGraph:
 
 
 _RESULTS = prepare(
-    """SELECT ?focus ?path ?message ?severity WHERE {
+    """SELECT ?focus ?path ?message ?severity ?value WHERE {
         ?report sh:result ?r . ?r sh:focusNode ?focus ; sh:resultSeverity ?severity .
         OPTIONAL { ?r sh:resultPath ?path } OPTIONAL { ?r sh:resultMessage ?message }
+        OPTIONAL { ?r sh:value ?value }
     }"""
 )
 
@@ -203,13 +205,14 @@ def validate(graph: rdflib.Graph) -> list[Violation]:
     _, results, _ = pyshacl.validate(graph, shacl_graph=_shapes(), inference="none", advanced=True)
     assert isinstance(results, rdflib.Graph)
     found = set()
-    for focus, path, message, severity in rows(results, _RESULTS):
+    for focus, path, message, severity, value in rows(results, _RESULTS):
         found.add(
             Violation(
                 focus=curie(graph, focus),
                 path=curie(graph, path) if path is not None else "",
                 message=str(message) if message is not None else "",
                 severity=local_name(severity),
+                value=(curie(graph, value) if isinstance(value, URIRef) else str(value)) if value is not None else "",
             )
         )
     return sorted(found, key=lambda v: (v.focus, v.path, v.message))

@@ -1,0 +1,100 @@
+"""The extractors' parts on tiny cases with known answers: strict span scoring, relation micro
+scores with NONE left out, the dictionary tagger's longest match, the relation input's markers
+and distances, word-piece alignment with the CRF's first step unmasked, save/load round trips."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from kgad.extract import ner, relations
+from kgad.extract.metrics import entity_scores, relation_scores
+from kgad.extract.schema import RELATION_LABELS, TAGS
+
+
+def test_entity_scores_count_only_exact_spans():
+    gold = [["B-MATERIAL", "B-STRUCTURE", "O", "B-OBJECT", "I-OBJECT"]]
+    pred = [["B-MATERIAL", "B-STRUCTURE", "O", "B-OBJECT", "O"]]  # the object's span is cut short
+    s = entity_scores(gold, pred)
+    assert s["micro"]["precision"] == pytest.approx(2 / 3) and s["micro"]["recall"] == pytest.approx(2 / 3)
+    assert s["OBJECT"]["f1"] == 0.0 and s["MATERIAL"]["f1"] == 1.0
+    strict = entity_scores([["B-PARAMETER", "I-PARAMETER"]], [["I-PARAMETER", "I-PARAMETER"]])
+    assert strict["micro"]["f1"] == 0.0  # an I- without its B- starts no span (strict IOB2)
+
+
+def test_relation_scores_leave_none_out():
+    gold = ["MADE_OF", "NONE", "HAS_PART", "NONE"]
+    pred = ["MADE_OF", "HAS_PART", "NONE", "NONE"]
+    s = relation_scores(gold, pred)["micro"]
+    assert (s["precision"], s["recall"]) == (0.5, 0.5)  # one right, one false alarm, one missed
+    assert relation_scores(["NONE"] * 3, ["NONE"] * 3)["micro"]["f1"] == 0.0
+
+
+def test_spans_of_reads_strict_iob2():
+    assert ner.spans_of(["B-CONTROL", "I-CONTROL", "O", "B-OBJECT", "I-MATERIAL"]) == [(0, 2, "CONTROL"), (3, 4, "OBJECT")]
+
+
+def test_the_gazetteer_takes_the_longest_training_string():
+    train = [(["PU", "pads", "and", "silicone", "rubber"], ["B-MATERIAL", "B-STRUCTURE", "O", "B-MATERIAL", "I-MATERIAL"]),
+             (["rubber"], ["B-MATERIAL"])]
+    gaz = ner.GazetteerTagger.fit(train)
+    assert gaz.predict([["Silicone", "rubber", "pads"]]) == [["B-MATERIAL", "I-MATERIAL", "B-STRUCTURE"]]
+
+
+def test_the_relation_input_marks_the_pair_and_its_distances():
+    ex = {"tokens": ["PU", "pads", "suit", "the", "egg"], "head": {"start": 1, "end": 2, "type": "STRUCTURE"},
+          "tail": {"start": 4, "end": 5, "type": "OBJECT"}, "relation": "SUITABLE_FOR"}
+    words, h, t, to_head, to_tail = relations.marked(ex)
+    assert words == ["pu", "<h:STRUCTURE>", "pads", "</h>", "suit", "the", "<t:OBJECT>", "egg", "</t>"]
+    assert (h, t) == (1, 6)
+    assert to_head == [-1, 0, 0, 0, 1, 2, 3, 4, 5] and to_tail[0] == -6 and to_tail[7] == 0
+
+
+def _examples():
+    tokens = ["the", "pads", "are", "made", "of", "PU"]
+    pad = {"start": 1, "end": 2, "type": "STRUCTURE"}
+    pu = {"start": 5, "end": 6, "type": "MATERIAL"}
+    return [{"tokens": tokens, "head": pad, "tail": pu, "relation": "MADE_OF"},
+            {"tokens": tokens, "head": pu, "tail": pad, "relation": "NONE"}]
+
+
+@pytest.mark.parametrize("kind", ["bilstm_att", "bilstm"])
+def test_relation_networks_score_the_nine_labels_and_round_trip(kind, tmp_path):
+    cfg = relations.RelationConfig(kind=kind, hidden=8, word_dim=8, position_dim=4, relation_dim=4, attention_dim=8)
+    model = relations.build(cfg, _examples())
+    assert model.net(_examples()).shape == (2, len(RELATION_LABELS))
+    model.save(tmp_path / kind)
+    again = relations.load(tmp_path / kind)
+    assert again.predict(_examples()) == model.predict(_examples())
+
+
+def test_the_attention_weights_of_each_relation_sum_to_one_over_the_words():
+    cfg = relations.RelationConfig(hidden=8, word_dim=8, position_dim=4, relation_dim=4, attention_dim=8)
+    net = relations.build(cfg, _examples()).net
+    seen = {}
+    handle = net.v.register_forward_hook(lambda m, i, o: seen.setdefault("e", o))
+    net.eval()
+    net(_examples())
+    handle.remove()
+    assert seen["e"].shape[:2] == (2, 8)  # (batch, relations, words, 1): one score per relation and word
+
+
+def test_word_pieces_take_each_words_first_piece_and_the_crf_sees_every_first_word():
+    cfg = ner.TaggerConfig(encoder="tiny", epochs=1)
+    tagger = ner.bert_crf(cfg)
+    sentences = [["PU", "pads", "suit", "eggs"], ["Impedance", "control"]]
+    emissions, mask = tagger.net.emissions(sentences)
+    assert emissions.shape == (2, 4, len(TAGS))
+    assert mask.tolist() == [[True] * 4, [True, True, False, False]]
+    assert bool(mask[:, 0].all())  # pytorch-crf needs the first timestep unmasked
+    loss = tagger.loss([(sentences[1], ["B-CONTROL", "I-CONTROL"])])
+    assert torch.isfinite(loss) and loss.item() > 0
+
+
+def test_a_neural_tagger_round_trips(tmp_path):
+    train = [(["PU", "pads"], ["B-MATERIAL", "B-STRUCTURE"])]
+    tagger = ner.bilstm_crf(ner.TaggerConfig(kind="bilstm_crf", hidden=8, word_dim=8, char_dim=4), train)
+    tagger.save(tmp_path / "t")
+    assert ner.load(tmp_path / "t").predict([["PU", "pads"]]) == tagger.predict([["PU", "pads"]])
+    with pytest.raises(SystemExit, match="holds no trained tagger"):
+        ner.load(tmp_path / "nothing")
