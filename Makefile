@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 TRACKING_URI ?= sqlite:///mlflow.db
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test test-fast test-full lint typecheck ui server postgres bench bench-sweep reproduce-tables archive clean
+.PHONY: help install run test test-fast test-full lint typecheck ui server postgres bench bench-sweep reproduce-tables archive extract clean
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -65,6 +65,11 @@ TABLES := learners_cube ppo_tasks_eval100 mechanisms ppo_lr ppo_search
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
 	for e in $(TABLES); do $(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
+
+extract: $(STAMP)  ## knowledge extraction: write the corpus's split files, train the entity and relation models (ours and the baselines), evaluate them on the test split into the README
+	$(PY) -m kgad.extract corpus
+	$(PY) -m kgad.extract train
+	$(PY) -m kgad.extract evaluate --table README.md
 
 archive: $(STAMP)  ## write the runs of the README's experiments in $(TRACKING_URI) to experiments/runs/<experiment>.jsonl (kgad.archive; commit them)
 	for e in $(TABLES); do $(PY) -m kgad.archive export --tracking-uri $(TRACKING_URI) --experiment $$e --missing-ok || exit 1; done

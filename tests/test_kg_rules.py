@@ -58,7 +58,8 @@ def test_stiffness_bounds_length_above(graph, facts):
 
 def test_bending_stress_rules(graph, facts):
     # sigma = 6 (F/2) L / (b h^2) <= sigma_allow, from the finger material (not the object's)
-    from kgad.kg.reasoning import _context, _evaluate
+    from kgad.kg.rules import _evaluate
+    from kgad.kg.rules import context as _context
 
     ctx = _context(graph, "gear")  # the gear's 45 steel states a different allowable stress
     length_max = _evaluate(ctx, KGAD.FingerBendingStress, "max_length_for_stress", {"force": 80.0})
@@ -79,7 +80,8 @@ def test_stiffness_bounds_force_above(graph, facts):
 def test_anti_overturning_moment(graph, facts):
     # a tall block: the overturning rule F >= 3 s m a e / (mu X), e = H (1 - f) / 2, is evaluated
     # from the graph; for the cube (H = 0.08) it is looser than the force law (ratio 3 a e / ((g+a) X))
-    from kgad.kg.reasoning import _context, _evaluate
+    from kgad.kg.rules import _evaluate
+    from kgad.kg.rules import context as _context
 
     ctx = _context(graph, "cube")
     e = 0.08 * (1 - facts["f"]) / 2
@@ -128,7 +130,8 @@ def test_hertz_pressure_force_limit(graph):
     # egg: p0 of each jaw (F/2) <= damage pressure; F = 2 pi^3 R^2 p^3 / (6 E*^2), with the
     # graph's own contact model; far above the damage force for soft pads (which binds instead)
     model = contact_model(graph, "egg")
-    from kgad.kg.reasoning import _context, _evaluate
+    from kgad.kg.rules import _evaluate
+    from kgad.kg.rules import context as _context
 
     value = _evaluate(_context(graph, "egg"), KGAD.HertzContactForce, "max_force_for_pressure", {})
     expected = 2 * math.pi**3 * model.radius**2 * model.damage_pressure**3 / (6 * model.e_star**2)

@@ -33,11 +33,13 @@ def _crf(num_tags: int) -> nn.Module:
 def spans_of(tags: list[str]) -> list[tuple[int, int, str]]:
     """The (start, end exclusive, type) entity spans of an IOB2 tag sequence (strict: an I- that
     does not continue a span of its type starts none)."""
-    out, start, kind = [], None, None
+    out: list[tuple[int, int, str]] = []
+    start: int | None = None
+    kind = ""
     for i, tag in enumerate([*tags, OUTSIDE]):
         if start is not None and (tag == OUTSIDE or tag.startswith("B-") or tag[2:] != kind):
             out.append((start, i, kind))
-            start = kind = None
+            start, kind = None, ""
         if tag.startswith("B-"):
             start, kind = i, tag[2:]
     return out
@@ -110,12 +112,13 @@ class TaggerConfig:
 class BertCrf(nn.Module):
     """BERT, a word's first piece, dropout, a linear map to the tag scores (eq. 6), a CRF (eq. 7)."""
 
-    def __init__(self, tokenizer: Any, encoder: nn.Module, cfg: TaggerConfig):
+    def __init__(self, tokenizer: Any, encoder: Any, cfg: TaggerConfig):
         super().__init__()
-        self.tokenizer, self.encoder, self.cfg = tokenizer, encoder, cfg
+        self.tokenizer, self.cfg = tokenizer, cfg
+        self.encoder: Any = encoder  # a transformers BertModel
         self.dropout = nn.Dropout(cfg.dropout)
         self.linear = nn.Linear(encoder.config.hidden_size, len(TAGS))
-        self.crf = _crf(len(TAGS))
+        self.crf: Any = _crf(len(TAGS))
 
     def emissions(self, sentences: Sentences) -> tuple[torch.Tensor, torch.Tensor]:
         from kgad.extract.encoder import word_pieces
@@ -145,7 +148,7 @@ class BiLstmCrf(nn.Module):
         self.lstm = nn.LSTM(cfg.word_dim + cfg.char_dim, cfg.hidden, batch_first=True, bidirectional=True)
         self.dropout = nn.Dropout(max(cfg.dropout, 0.3))
         self.linear = nn.Linear(2 * cfg.hidden, len(TAGS))
-        self.crf = _crf(len(TAGS))
+        self.crf: Any = _crf(len(TAGS))
 
     def emissions(self, sentences: Sentences) -> tuple[torch.Tensor, torch.Tensor]:
         width = max(len(s) for s in sentences)

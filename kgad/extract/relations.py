@@ -272,7 +272,7 @@ def build(cfg: RelationConfig, train: list[Example]) -> NeuralRelations | Featur
         return FeatureRelations()
     torch.manual_seed(cfg.seed)
     vocab = sorted({w for e in train for w in marked(e)[0]} | set(MARKERS))
-    nets = {"bilstm_att": AttentionGated, "bilstm": PlainBiLstm}
+    nets: dict[str, type[AttentionGated] | type[PlainBiLstm]] = {"bilstm_att": AttentionGated, "bilstm": PlainBiLstm}
     if cfg.kind not in nets:
         raise SystemExit(f"kgad.extract: relation model {cfg.kind!r} is not allowed "
                          f"(allowed: bilstm_att, bilstm, features)")
@@ -289,7 +289,7 @@ def load(folder: Path) -> NeuralRelations | FeatureRelations:
     if meta["kind"] == "features":
         return FeatureRelations(pickle.loads((folder / "features.pkl").read_bytes()))  # noqa: S301 - our own file
     cfg = RelationConfig(**meta["config"])
-    net = {"bilstm_att": AttentionGated, "bilstm": PlainBiLstm}[cfg.kind](meta["vocab"], cfg)
+    net: AttentionGated | PlainBiLstm = (AttentionGated if cfg.kind == "bilstm_att" else PlainBiLstm)(meta["vocab"], cfg)
     net.load_state_dict(torch.load(folder / "relations.pt", weights_only=True))
     net.eval()
     return NeuralRelations(net)

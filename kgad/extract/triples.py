@@ -81,7 +81,7 @@ class BuildResult:
 def schema_map(graph: rdflib.Graph) -> dict[str, URIRef]:
     """Entity type or relation name -> its class or property in the graph; a graph that lacks
     one of the schema's names is refused."""
-    found = {str(name): target for name, target in graph.query(_SCHEMA, initNs={"kgad": KGAD})}  # type: ignore[misc]
+    found = {str(name): URIRef(str(target)) for name, target in graph.query(_SCHEMA, initNs={"kgad": KGAD})}  # type: ignore[misc]
     missing = [n for n in (*ENTITY_TYPES, *RELATIONS) if n not in found]
     if missing:
         raise SystemExit(f"kgad.extract build: the graph does not map {', '.join(missing)} "
@@ -111,7 +111,7 @@ class _Nodes:
         for kind in ENTITY_TYPES:
             rows = graph.query(_INDIVIDUALS, initNs={"rdf": RDF, "rdfs": RDFS}, initBindings={"class": schema[kind]})
             for node, label in rows:  # type: ignore[misc]
-                self.known.setdefault((kind, str(label).lower()), node)
+                self.known.setdefault((kind, str(label).lower()), URIRef(str(node)))
         self.new: dict[URIRef, Entity] = {}
 
     def node(self, entity: Entity) -> URIRef:

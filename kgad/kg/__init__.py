@@ -1,23 +1,11 @@
 """The kgad knowledge graph: loading, object descriptions, parameter bounds, recommendations,
 the Hertz contact model, the task-specific reward fields and the grasp strategy."""
 
+from kgad.kg.entities import best_pad_friction, gripper_constants, gripper_facts, pad_materials, task_names
 from kgad.kg.graph import KGAD, GraphError, ShapeError, Violation, load_graph, validate
-from kgad.kg.reasoning import (
-    best_pad_friction,
-    contact_model,
-    design_bounds,
-    feasible_bounds,
-    grasp_strategy,
-    gripper_constants,
-    gripper_facts,
-    object_spec,
-    pad_materials,
-    recommend,
-    recommendation,
-    reward_weights,
-    task_names,
-    thresholds,
-)
+from kgad.kg.profiles import grasp_strategy, reward_weights
+from kgad.kg.recommend import recommend, recommendation
+from kgad.kg.rules import contact_model, design_bounds, feasible_bounds, object_spec, thresholds
 
 __all__ = [
     "KGAD",

@@ -23,7 +23,7 @@ graph before it atomically replaces the target: a crash or an invalid result lea
 it was. Concurrent writers take turns (an exclusive lock on a lock file beside the target), and
 the target keeps its permissions.
 
-:func:`kgad.kg.reasoning.recommend` prefers recorded experience (the most recent node per task and
+:func:`kgad.kg.recommend.recommend` prefers recorded experience (the most recent node per task and
 parameter, among those of the asking algorithm with at least the asking budget's frames) and
 says so in its sources.
 """
@@ -47,8 +47,8 @@ from rdflib.namespace import DCTERMS
 
 from kgad.design import PARAMETERS
 from kgad.kg import store
+from kgad.kg.entities import gripper_node, object_node
 from kgad.kg.graph import KGAD, GraphError, load_graph, prepare, rows
-from kgad.kg.reasoning import _gripper, _object_node
 from kgad.tracking import RUN
 
 #: The file experience is appended to when the graph is a folder.
@@ -271,7 +271,7 @@ def _record(run: Any) -> RunRecord | None:
 
 
 def _triples(graph: rdflib.Graph, exp: Experience, source: str) -> rdflib.Graph:
-    obj = _object_node(graph, exp.task)
+    obj = object_node(graph, exp.task)
     params = {str(row[1]): row[0] for row in rows(graph, _PARAMETER_NODES)}
     if exp.parameter not in params:
         raise GraphError(f"the graph has no kgad:DesignParameter named {exp.parameter!r}")
@@ -281,7 +281,7 @@ def _triples(graph: rdflib.Graph, exp: Experience, source: str) -> rdflib.Graph:
     g.bind("dcterms", DCTERMS)
     g.add((node, RDF.type, KGAD.DesignExperience))
     g.add((node, rdflib.RDFS.label, Literal(f"optimal {exp.parameter} for {exp.task} ({exp.algorithm}, kg_prior={'on' if exp.kg_prior else 'off'})")))
-    g.add((node, KGAD.experienceOf, _gripper(graph)))
+    g.add((node, KGAD.experienceOf, gripper_node(graph)))
     g.add((node, KGAD.forTask, obj))
     g.add((node, KGAD.forParameter, params[exp.parameter]))
     g.add((node, KGAD.optimalValue, Literal(exp.optimal_value, datatype=XSD.double)))
@@ -376,7 +376,7 @@ def recorded(
 
     Ties in date go to the higher reward.
     """
-    obj = _object_node(graph, task)
+    obj = object_node(graph, task)
     best: dict[str, tuple[Any, ...]] = {}
     for exp, name, value, reward, when, algo, frames in rows(graph, _EXPERIENCE, {"obj": obj}):
         if (algorithm is not None and str(algo) != algorithm) or int(frames) < min_frames:
