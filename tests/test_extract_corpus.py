@@ -46,10 +46,17 @@ def test_cleaning_keeps_the_main_text_only():
     ]
 
 
-def test_sentences_are_not_cut_after_abbreviations_or_decimals():
-    text = "Use e.g. PU pads with a friction coefficient of 0.8 on the egg. The cube weighs 2.5 kg."
+def test_sentences_are_not_cut_after_abbreviations_decimals_or_initials():
+    text = ("Use e.g. PU pads with a friction coefficient of 0.8 on the egg. The cube weighs 2.5 kg. "
+            "As A. Example shows, the egg needs 2 N. The gear needs more.")
     assert corpus.sentences(text) == ["Use e.g. PU pads with a friction coefficient of 0.8 on the egg.",
-                                      "The cube weighs 2.5 kg."]
+                                      "The cube weighs 2.5 kg.", "As A. Example shows, the egg needs 2 N.",
+                                      "The gear needs more."]
+
+
+def test_a_revision_history_section_is_dropped():
+    text = "1 Scope\n\nThe gripper holds eggs.\n\nRevision history\n\nRevised the stroke table in May.\n"
+    assert corpus.clean(text) == ["The gripper holds eggs."]
 
 
 def test_a_span_becomes_iob2_tags_on_token_boundaries():
@@ -77,7 +84,7 @@ def _ann(tmp_path, body: str):
 @pytest.mark.parametrize(("body", "message"), [
     ("The [pads|STRUCTURE] suit the [egg|OBJECT].\n@ MADE_FROM | pads | egg\n", "unknown relation 'MADE_FROM'"),
     ("The [pads|STRUCTURE] suit the [egg|OBJECT].\n@ SUITABLE_FOR | pad | egg\n", "'pad' names no entity"),
-    ("[PU|MATERIAL] and [PU|MATERIAL] [pads|STRUCTURE].\n@ MADE_OF | pads | PU\n", "write PU#2"),
+    ("[PU|MATERIAL] and [PU|MATERIAL] [pads|STRUCTURE].\n@ MADE_OF | pads | PU\n", "write PU#1, PU#2"),
     ("The [pads|STRUCTURE] suit the [egg|OBJECT].\n@ SUITABLE_FOR | pads | egg\n@ NONE | egg | pads\n",
      "already has a relation"),
     ("@ IS_A | a | b\n", "before any sentence"),

@@ -109,6 +109,11 @@ def _paragraphs(text: str) -> list[str]:
         if not line:
             flush()
             continue
+        named = _heading_name(line)
+        if named in DROPPED_SECTIONS:  # e.g. "Revision history" starts a section, not a front-matter line
+            flush()
+            dropping = True
+            continue
         if line in running or _FURNITURE.match(line) or _CAPTION.match(line) or _TABLE_ROW.search(line) \
                 or _STANDARD_FRONT.match(line):
             flush()
@@ -145,9 +150,11 @@ def sentences(paragraph: str) -> list[str]:
     pieces, start = [], 0
     for match in re.finditer(r"[.!?](?=\s+[\"(]?[A-Z0-9])", paragraph):
         end = match.end()
-        word = paragraph[:end].rsplit(" ", 1)[-1].lower()
-        if word in _ABBREVIATIONS or re.fullmatch(r"[a-z]\.", word):
-            continue
+        before = paragraph[:end].rsplit(" ", 2)
+        word = before[-1].lower()
+        after_number = len(before) > 1 and re.fullmatch(r"\d+(?:[.,]\d+)*", before[-2]) is not None
+        if word in _ABBREVIATIONS or (re.fullmatch(r"[a-z]\.", word) and not after_number):
+            continue  # "e.g.", an initial ("A. Example"); a unit after a number ("2 N.") ends a sentence
         pieces.append(paragraph[start:end].strip())
         start = end
     pieces.append(paragraph[start:].strip())
@@ -246,7 +253,7 @@ def _find(sentence: Sentence, surface: str, where: str) -> int:
         raise CorpusError(f"{where}: {surface!r} names no entity of its sentence "
                           f"(its entities: {', '.join(s.text for s in sentence.spans) or 'none'})")
     if len(hits) > 1 and not nth:
-        raise CorpusError(f"{where}: {name!r} occurs {len(hits)} times in its sentence: write {name}#2 for the second")
+        raise CorpusError(f"{where}: {name!r} occurs {len(hits)} times in its sentence: write {name}#1, {name}#2, ... by occurrence")
     return hits[k - 1]
 
 
