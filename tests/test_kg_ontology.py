@@ -24,6 +24,7 @@ PREFIXES = {
     "owl": rdflib.OWL,
     "dcterms": rdflib.DCTERMS,
     "xsd": rdflib.XSD,
+    "qudt": rdflib.Namespace("http://qudt.org/schema/qudt/"),
 }
 
 
@@ -155,7 +156,7 @@ def test_gripper_has_palm_fingers_pads_and_drive(g):
 
 _PARAMETER_FACTS = """SELECT ?p ?unit ?lo ?hi (isNumeric(?lo) AS ?nlo) (isNumeric(?hi) AS ?nhi) WHERE {
     ?p a kgad:DesignParameter .
-    OPTIONAL { ?p kgad:unit ?unit } OPTIONAL { ?p kgad:typicalMin ?lo } OPTIONAL { ?p kgad:typicalMax ?hi } }"""
+    OPTIONAL { ?p qudt:hasUnit/qudt:symbol ?unit } OPTIONAL { ?p kgad:typicalMin ?lo } OPTIONAL { ?p kgad:typicalMax ?hi } }"""
 
 
 def test_every_design_parameter_has_a_unit_and_a_numeric_range(g):
@@ -566,3 +567,16 @@ def test_numbers_are_typed_and_sourced(g):
     for prop in (KGAD.typicalMin, KGAD.typicalMax, KGAD.layerOrder):
         assert select(g, _NUMERIC_PROPERTY_VALUES, prop=prop) == [], prop
     assert select(g, _NUMERIC_PROPERTY_VALUES) == []
+
+
+_SWEPT_UNITS = """SELECT ?name ?symbol WHERE { ?p a kgad:DesignParameter ; kgad:parameterName ?name ;
+    qudt:hasUnit ?u . ?u a qudt:Unit ; qudt:symbol ?symbol }"""
+
+
+def test_units_are_qudt_units_and_the_swept_parameters_units_are_the_codes(g):
+    from kgad.design import UNITS
+
+    assert {str(n): str(s) for n, s in select(g, _SWEPT_UNITS)} == UNITS
+    assert not list(g.triples((None, KGAD.unit, None))), "units are qudt:hasUnit, not kgad:unit strings"
+    units = set(g.objects(None, rdflib.URIRef("http://qudt.org/schema/qudt/hasUnit")))
+    assert len(units) >= 10 and all(str(u).startswith("http://qudt.org/vocab/unit/") for u in units)
