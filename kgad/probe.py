@@ -17,29 +17,14 @@ Every number is finite; a non-finite design value is refused (exit 2).
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
 import sys
-from collections.abc import Iterator
 from typing import Any
+
+from kgad.console import stdout_to_stderr
 
 #: Control steps a scripted grasp may take (it needs about 60).
 PROBE_STEPS = 200
-
-
-@contextlib.contextmanager
-def stdout_to_stderr() -> Iterator[None]:
-    """Send everything written to file descriptor 1 (also by C code such as pybullet) to stderr."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    os.dup2(2, 1)
-    try:
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def probe(overrides: list[str]) -> dict[str, Any]:

@@ -31,8 +31,8 @@ from pathlib import Path
 from typing import Any
 
 from kgad.config import ConfigError, check_tracking_uri
+from kgad.console import stdout_to_stderr
 from kgad.design import PARAMETERS
-from kgad.probe import stdout_to_stderr
 
 #: Default tracking store of `update` (the project's, as in conf/tracking).
 DEFAULT_TRACKING_URI = "sqlite:///mlflow.db"
@@ -181,22 +181,23 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_show(args: argparse.Namespace) -> dict[str, Any]:
     from kgad import kg
-    from kgad.kg import export
+    from kgad.kg.draw import render_html, render_png
+    from kgad.kg.scene import experience_nodes
 
     graph = kg.load_graph(args.graph)
     out = Path(args.out)
-    highlight = export.experience_nodes(graph)
-    png = export.render_png(graph, out / "kgad-graph.png", highlight=highlight)
-    html = export.render_html(graph, out / "kgad-graph.html", highlight=highlight)
+    highlight = experience_nodes(graph)
+    png = render_png(graph, out / "kgad-graph.png", highlight=highlight)
+    html = render_html(graph, out / "kgad-graph.html", highlight=highlight)
     return {"png": str(png), "html": str(html), "highlighted": len(highlight), "triples": len(graph)}
 
 
 def cmd_export(args: argparse.Namespace) -> dict[str, Any]:
     from kgad import kg
-    from kgad.kg import export
+    from kgad.kg.cypher import to_cypher, to_neosemantics_turtle
 
     graph = kg.load_graph(args.graph)
-    text = export.to_cypher(graph) if args.format == "cypher" else export.to_neosemantics_turtle(graph)
+    text = to_cypher(graph) if args.format == "cypher" else to_neosemantics_turtle(graph)
     default = "kgad-graph.cypher" if args.format == "cypher" else "kgad-graph-n10s.ttl"
     path = Path(args.out or default)
     path.parent.mkdir(parents=True, exist_ok=True)
