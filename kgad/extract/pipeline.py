@@ -37,7 +37,7 @@ class Plan:
 
     @classmethod
     def full(cls, encoder: str = "minilm", seed: int = 0) -> Plan:
-        return cls(ner.TaggerConfig(kind="bert_crf", encoder=encoder, seed=seed),
+        return cls(ner.TaggerConfig(kind="bert_crf", encoder=encoder, epochs=10, seed=seed),
                    ner.TaggerConfig(kind="bilstm_crf", epochs=30, head_lr=3e-3, seed=seed),
                    relations.RelationConfig(kind="bilstm_att", seed=seed),
                    relations.RelationConfig(kind="bilstm", seed=seed))
@@ -46,8 +46,8 @@ class Plan:
     def reduced(cls, encoder: str = "minilm", seed: int = 0) -> Plan:
         """The test suite's: fewer epochs, the same models."""
         plan = cls.full(encoder, seed)
-        return cls(replace(plan.tagger, epochs=4), replace(plan.bilstm_crf, epochs=10),
-                   replace(plan.classifier, epochs=10), replace(plan.plain, epochs=10))
+        return cls(replace(plan.tagger, epochs=3), replace(plan.bilstm_crf, epochs=10),
+                   replace(plan.classifier, epochs=6), replace(plan.plain, epochs=6))
 
 
 def data_hash(*files: Path) -> str:
@@ -109,7 +109,7 @@ def train(models: Path = MODELS, root: Path = CORPORA, plan: Plan | None = None,
         if name in only:
             tic = time.perf_counter()
             classifier = relations.build(rcfg, pairs)
-            total = 1 if name == "features" else batches(len(pairs), rcfg)
+            total = classifier.steps(pairs) if isinstance(classifier, relations.NeuralRelations) else 1
             result = classifier.fit(pairs, pairs_dev, _re_f1, Progress(f"train {name}", total, quiet))
             record(name, classifier, tic, result, rcfg if name != "features" else None)
     (models / "manifest.json").write_text(json.dumps(manifest, indent=1))

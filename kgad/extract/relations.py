@@ -67,7 +67,7 @@ class RelationConfig:
     """How a relation classifier is built and trained (saved beside its weights)."""
 
     kind: str = "bilstm_att"  #: bilstm_att (the paper's) | bilstm | features
-    epochs: int = 30
+    epochs: int = 20
     batch: int = 32
     lr: float = 2e-3
     word_dim: int = 100
@@ -77,6 +77,9 @@ class RelationConfig:
     relation_dim: int = 64  #: the relation embeddings r_k
     attention_dim: int = 128
     dropout: float = 0.3
+    #: NONE pairs per relation pair in an epoch (a fresh sample each epoch; 0: all). A sentence
+    #: of n entities makes n(n-1) pairs, most NONE; sampling them halves an epoch's time.
+    none_ratio: float = 3.0
     seed: int = 0
 
 
@@ -183,6 +186,13 @@ class NeuralRelations:
             out.extend(RELATION_LABELS[j] for j in self.net(examples[i : i + batch]).argmax(-1).tolist())
         return out
 
+    def steps(self, train: list[Example]) -> int:
+        """The batches of a full training run (for the progress bar)."""
+        cfg = self.net.cfg
+        related = sum(e["relation"] != NONE for e in train)
+        n = len(train) if cfg.none_ratio <= 0 else min(len(train), related + int(cfg.none_ratio * related))
+        return cfg.epochs * ((n + cfg.batch - 1) // cfg.batch)
+
     def fit(self, train: list[Example], dev: list[Example], score: Any, progress: Progress) -> dict[str, float]:
         cfg = self.net.cfg
         rng = random.Random(cfg.seed)
@@ -190,9 +200,13 @@ class NeuralRelations:
         optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
         labels = {r: i for i, r in enumerate(RELATION_LABELS)}
 
+        related = [e for e in train if e["relation"] != NONE]
+        unrelated = [e for e in train if e["relation"] == NONE]
+        keep = len(unrelated) if cfg.none_ratio <= 0 else min(len(unrelated), int(cfg.none_ratio * len(related)))
+
         def epoch() -> float:
             self.net.train()
-            order = list(train)
+            order = related + rng.sample(unrelated, keep)
             rng.shuffle(order)
             total = 0.0
             for i in range(0, len(order), cfg.batch):
