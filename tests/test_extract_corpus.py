@@ -158,3 +158,5 @@ def test_the_committed_split_files_are_what_the_annotations_make(tmp_path):
             assert committed.is_file() and committed.read_text() == made.read_text(), \
                 f"{committed} is stale: run python -m kgad.extract corpus"
     assert json.loads((root / "counts.json").read_text()) == json.loads((corpus.CORPORA / "counts.json").read_text())
+    assert (root / "README.md").read_text() == (corpus.CORPORA / "README.md").read_text(), \
+        "corpora/README.md's counts are stale: run python -m kgad.extract corpus"

@@ -394,7 +394,35 @@ def build(root: Path = CORPORA) -> dict[str, dict[str, dict[str, int]]]:
         (root / "re" / f"{split}.jsonl").write_text(relation_lines(part))
     table = counts(docs, splits)
     (root / "counts.json").write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
+    readme = root / "README.md"
+    if readme.is_file() and COUNTS_BEGIN in readme.read_text():
+        body = readme.read_text()
+        head, rest = body.split(COUNTS_BEGIN, 1)
+        _, tail = rest.split(COUNTS_END, 1)
+        readme.write_text(f"{head}{COUNTS_BEGIN}\n{counts_markdown(table)}\n{COUNTS_END}{tail}")
     return table
+
+
+COUNTS_BEGIN = "<!-- counts:begin (written by python -m kgad.extract corpus) -->"
+COUNTS_END = "<!-- counts:end -->"
+
+
+def counts_markdown(table: dict[str, dict[str, dict[str, int]]]) -> str:
+    """The counts per split as Markdown tables: documents and sentences per style, entities per
+    type, entity pairs per relation."""
+    def block(title: str, key: str, labels: Iterable[str]) -> list[str]:
+        rows = [f"| {title} | {' | '.join(SPLITS)} | all |", "|---|" + "---|" * (len(SPLITS) + 1)]
+        for label in labels:
+            cells = [table[s][key].get(label, 0) for s in SPLITS]
+            rows.append(f"| {label} | {' | '.join(map(str, cells))} | {sum(cells)} |")
+        cells = [sum(table[s][key].values()) for s in SPLITS]
+        rows.append(f"| **all** | {' | '.join(map(str, cells))} | {sum(cells)} |")
+        return rows
+
+    out = [*block("documents (style)", "documents", STYLES), "", *block("sentences (style)", "sentences", STYLES), "",
+           *block("entities (type)", "entities", ENTITY_TYPES), "",
+           *block("entity pairs (relation)", "relations", (*RELATIONS, NONE))]
+    return "\n".join(out)
 
 
 # ---------------------------------------------------------------- reading the split files
