@@ -10,7 +10,7 @@ so ``mlflow ui`` shows them and :mod:`kgad.tables` reads them as it reads runs m
   a run whose id, or original id, is already in the target experiment is skipped, so importing
   twice, or into the store the runs came from, adds nothing. A sweep's parent run keeps its
   children (``mlflow.parentRunId`` is mapped to the parent's new id).
-- **What is left out:** binary and large artifacts (policies, images, videos); each run's line
+- **What is left out:** runs still RUNNING (``--include-running`` keeps them), binary and large artifacts (policies, images, videos); each run's line
   names them (``artifacts_left_out``). Text artifacts up to :data:`MAX_TEXT_ARTIFACT` bytes travel.
 - A resumed sweep skips a cell whose ``config_hash`` has a FINISHED run, imported or not: import
   the bundle, then run the sweep from the commit the runs name (tag ``git_commit``).
@@ -51,8 +51,10 @@ def _artifacts(client: MlflowClient, run_id: str, path: str | None = None) -> It
             yield item.path, int(item.file_size or 0)
 
 
-def export_runs(uri: str, experiment: str) -> list[dict[str, Any]]:
-    """Every run of ``experiment`` in the store ``uri`` as a JSON-ready record, oldest first."""
+def export_runs(uri: str, experiment: str, running: bool = False) -> list[dict[str, Any]]:
+    """Every run of ``experiment`` in the store ``uri`` as a JSON-ready record, oldest first;
+    runs still RUNNING only with ``running`` (a result not yet made, or a process that died: a
+    bundle that outlives the store would keep them RUNNING for ever)."""
     from mlflow.tracking import MlflowClient
 
     store = sqlite_path(uri)
@@ -66,6 +68,8 @@ def export_runs(uri: str, experiment: str) -> list[dict[str, Any]]:
     records = []
     with tempfile.TemporaryDirectory(prefix="kgad-archive-") as tmp:
         for run in runs:
+            if run.info.status == "RUNNING" and not running:
+                continue
             run_id = run.info.run_id
             metrics = {key: [[m.step, m.timestamp, m.value] for m in client.get_metric_history(run_id, key)]
                        for key in sorted(run.data.metrics)}
@@ -163,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     exp.add_argument("--experiment", required=True)
     exp.add_argument("--out", type=Path, help="the bundle (default experiments/runs/<experiment>.jsonl)")
     exp.add_argument("--missing-ok", action="store_true", help="an experiment not in the store writes nothing (exit 0)")
+    exp.add_argument("--include-running", action="store_true", help="also the runs still RUNNING (left out by default)")
     imp = sub.add_parser("import", help="recreate a bundle's runs in a store (those already there are skipped)")
     imp.add_argument("bundle", type=Path, nargs="+")
     imp.add_argument("--tracking-uri", default="sqlite:///mlflow.db")
@@ -171,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.command == "export":
         try:
-            records = export_runs(args.tracking_uri, args.experiment)
+            records = export_runs(args.tracking_uri, args.experiment, running=args.include_running)
         except SystemExit as err:
             if not (args.missing_ok and str(err).startswith("kgad.archive: no experiment")):
                 raise

@@ -41,6 +41,7 @@ def source(tmp_path):
         cell(client, exp, parent, seed)
     cell(client, exp, parent, 3, status="KILLED")
     client.set_terminated(parent, "FINISHED")
+    client.create_run(exp, run_name="still-running")  # left out unless asked for
     yield uri
     mlflow.set_tracking_uri(None)
 
@@ -87,6 +88,11 @@ def test_the_cli_exports_and_imports_and_ends_with_json(source, tmp_path, capsys
     target = f"sqlite:///{tmp_path}/c.db"
     assert main(["import", str(bundle), "--tracking-uri", target]) == 0
     assert json.loads(capsys.readouterr().out.splitlines()[-1]) == {"mechanisms": {"added": 4, "skipped": 0}}
+
+
+def test_runs_still_running_are_left_out_unless_asked_for(source):
+    assert "still-running" not in {r["run_name"] for r in export_runs(source, "mechanisms")}
+    assert "still-running" in {r["run_name"] for r in export_runs(source, "mechanisms", running=True)}
 
 
 def test_a_malformed_bundle_or_a_missing_one_is_refused_by_line(tmp_path):
