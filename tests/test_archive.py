@@ -41,7 +41,6 @@ def source(tmp_path):
         cell(client, exp, parent, seed)
     cell(client, exp, parent, 3, status="KILLED")
     client.set_terminated(parent, "FINISHED")
-    client.create_run(exp, run_name="still-running")  # left out unless asked for
     yield uri
     mlflow.set_tracking_uri(None)
 
@@ -91,6 +90,8 @@ def test_the_cli_exports_and_imports_and_ends_with_json(source, tmp_path, capsys
 
 
 def test_runs_still_running_are_left_out_unless_asked_for(source):
+    client = MlflowClient(tracking_uri=source)
+    client.create_run(client.get_experiment_by_name("mechanisms").experiment_id, run_name="still-running")
     assert "still-running" not in {r["run_name"] for r in export_runs(source, "mechanisms")}
     assert "still-running" in {r["run_name"] for r in export_runs(source, "mechanisms", running=True)}
 
