@@ -98,3 +98,17 @@ def test_a_neural_tagger_round_trips(tmp_path):
     assert ner.load(tmp_path / "t").predict([["PU", "pads"]]) == tagger.predict([["PU", "pads"]])
     with pytest.raises(SystemExit, match="holds no trained tagger"):
         ner.load(tmp_path / "nothing")
+
+
+def test_extraction_uses_only_the_graphs_public_api():
+    import ast
+    from pathlib import Path
+
+    import kgad.kg
+
+    for path in sorted(Path(ner.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("kgad.kg"):
+                assert node.module == "kgad.kg", f"{path.name} imports {node.module}: use kgad.kg's public API"
+                for alias in node.names:
+                    assert alias.name in kgad.kg.__all__, f"{path.name} imports kgad.kg.{alias.name}, not in __all__"

@@ -30,8 +30,7 @@ from rdflib.namespace import DCTERMS, PROV
 
 from kgad.extract.predict import Entity, Extracted
 from kgad.extract.schema import ENTITY_TYPES, RELATIONS
-from kgad.kg import KGAD, ShapeError, store, validate
-from kgad.kg.graph import DEFAULT_PATH, curie
+from kgad.kg import DEFAULT_PATH, KGAD, ShapeError, curie, store, validate
 
 #: Where extracted nodes live.
 KGADX = Namespace("https://kgad.dev/extracted#")
