@@ -25,14 +25,16 @@ install: $(STAMP)  ## create .venv and install kgad with its test tools and clus
 run: $(STAMP)  ## set up, then run the default cell (egg, ppo, length, kg_prior=on, budget=quick)
 	$(PY) -m kgad.run
 
-test: $(STAMP)  ## set up, then run the whole test suite (what CI runs)
-	$(PY) -m pytest -q -m "not full" --durations=25
+test: $(STAMP)  ## set up, then run the whole test suite (what CI runs): two workers, then the serial tests alone
+	$(PY) -m pytest -q -m "not full and not serial" -n 2 --dist loadfile --durations=15
+	$(PY) -m pytest -q -m "serial and not full" --durations=10
 
 test-fast: $(STAMP)  ## the fast tests only (no slow end-to-end cells)
 	$(PY) -m pytest -q -m "not slow and not full"
 
 test-full: lint typecheck $(STAMP)  ## lint, type-check and the whole suite (with the `full` tests)
-	$(PY) -m pytest -q --durations=25
+	$(PY) -m pytest -q -m "not serial" -n 2 --dist loadfile --durations=15
+	$(PY) -m pytest -q -m serial --durations=10
 
 lint: $(STAMP)  ## ruff (fix with: .venv/bin/ruff check --fix kgad tests)
 	$(VENV)/bin/ruff check kgad tests

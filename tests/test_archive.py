@@ -35,7 +35,7 @@ def cell(client: MlflowClient, exp: str, parent: str, seed: int, status: str = "
 def source(tmp_path):
     uri = f"sqlite:///{tmp_path}/a.db"
     client = MlflowClient(tracking_uri=uri)
-    exp = client.create_experiment("mechanisms")
+    exp = client.create_experiment("mechanisms", artifact_location=(tmp_path / "artifacts").as_uri())
     parent = client.create_run(exp, run_name="sweep", tags={RUN.sweep: "1"}).info.run_id
     for seed in (1, 2):
         cell(client, exp, parent, seed)

@@ -12,7 +12,8 @@ from mlflow.tracking import MlflowClient
 
 from kgad.tracking import RUN
 
-pytestmark = pytest.mark.slow
+#: multiruns that use the machine's cores: `make test` runs them alone, after the rest
+pytestmark = [pytest.mark.slow, pytest.mark.serial]
 
 
 def run_cli(tmp_path: Path, *overrides: str, multirun: bool = False) -> subprocess.CompletedProcess[str]:

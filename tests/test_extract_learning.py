@@ -26,8 +26,12 @@ def trained(tmp_path_factory):
     models = root.parent / "models"
     import torch
 
-    torch.set_num_threads(1)
-    pipeline.train(models, root, pipeline.Plan.reduced(), only=("bert_crf", "gazetteer", "bilstm_att"), quiet=True)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # small models on 2 cores train fastest with one thread
+    try:
+        pipeline.train(models, root, pipeline.Plan.reduced(), only=("bert_crf", "gazetteer", "bilstm_att"), quiet=True)
+    finally:
+        torch.set_num_threads(threads)
     return root, models
 
 

@@ -13,6 +13,9 @@ from mlflow.tracking import MlflowClient
 
 from kgad.tracking import RUN
 
+#: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
+pytestmark = pytest.mark.serial
+
 LAUNCHERS = {
     "submitit_local": ["hydra/launcher=submitit_local"],
     # 2 logical CPUs, a cell on each: both cells at once

@@ -24,6 +24,9 @@ from test_sweeps import WRITER
 from kgad.server import Server, ServerError, mlflow_command, pg_bindir, running
 from kgad.tracking import RUN
 
+#: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
+pytestmark = pytest.mark.serial
+
 
 def free_port() -> int:
     with socket.socket() as sock:

@@ -18,6 +18,9 @@ from mlflow.tracking import MlflowClient
 
 from kgad.tracking import RUN, store_lock
 
+#: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
+pytestmark = pytest.mark.serial
+
 SEEDS = (1, 2, 3, 4)
 
 
