@@ -40,7 +40,7 @@ def load_tokenizer(folder: Path | None = None) -> Any:
     return AutoTokenizer.from_pretrained(str(folder or package_dir()), local_files_only=True)
 
 
-def build_encoder(kind: str, folder: Path | None = None, seed: int = 0) -> tuple[Any, torch.nn.Module]:
+def build_encoder(kind: str, folder: Path | None = None, seed: int = 0) -> tuple[Any, Any]:
     """The tokenizer and encoder named ``kind`` (:data:`ENCODERS`); ``folder`` loads a saved one."""
     from transformers import AutoModel, BertConfig, BertModel
 

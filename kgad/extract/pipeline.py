@@ -131,6 +131,8 @@ def evaluate(models: Path, ner_data: Path, re_data: Path) -> dict[str, Any]:
     for name in CLASSIFIERS:
         if (models / name).is_dir():
             out["re"][name] = relation_scores([e["relation"] for e in pairs], relations.load(models / name).predict(pairs))
+    if (models / "manifest.json").is_file():
+        out["manifest"] = json.loads((models / "manifest.json").read_text())
     if not out["ner"] and not out["re"]:
         raise SystemExit(f"kgad.extract: {models} holds no trained model (run: python -m kgad.extract train)")
     return out

@@ -38,6 +38,14 @@ def text(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _shown(path: Path) -> str:
+    """A path as the README shows it: relative to the working folder when it lies below it."""
+    try:
+        return path.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return path.as_posix()
+
+
 def markdown(result: dict[str, Any], ner_data: Path, re_data: Path) -> str:
     head = _row(["task", "model", "precision", "recall", "F1", "paper P", "paper R", "paper F1"])
     out = [head, _row(["---"] * 8)]
@@ -49,10 +57,15 @@ def markdown(result: dict[str, Any], ner_data: Path, re_data: Path) -> str:
             out.append(_row([title, NAMES.get(model, model),
                              *(f"{micro[k]:.3f}" for k in ("precision", "recall", "f1")), *paper]))
     out.append("")
-    out.append(f"Test data: `{ner_data.as_posix()}` ({result['sentences']} sentences) and "
-               f"`{re_data.as_posix()}` ({result['pairs']} entity pairs; relations classified on the gold "
+    out.append(f"Test data: `{_shown(ner_data)}` ({result['sentences']} sentences) and "
+               f"`{_shown(re_data)}` ({result['pairs']} entity pairs; relations classified on the gold "
                f"entity pairs). Micro averages; entities by strict IOB2 span match (seqeval), relations over "
                f"the 8 relations, NONE excluded.")
+    manifest = result.get("manifest")
+    if manifest:
+        times = ", ".join(f"{NAMES.get(k, k).split(' (')[0]} {v['train_s']:.0f} s" for k, v in manifest["models"].items())
+        out.append(f"Trained on {manifest['train_sentences']} sentences and {manifest['train_pairs']} entity pairs "
+                   f"(split files' hash {manifest['data']}), one torch thread: {times}.")
     if "bert_crf" in result["ner"]:
         out += ["", _row(["entity type (BERT + CRF)", "precision", "recall", "F1", "support"]), _row(["---"] * 5)]
         for label in ENTITY_TYPES:
