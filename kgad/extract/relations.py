@@ -70,10 +70,7 @@ class RelationConfig:
     epochs: int = 20
     batch: int = 32
     lr: float = 2e-3
-    word_dim: int = 100  #: word embedding size (with word_init=minilm: the encoder's, 384)
-    #: random: the paper's randomly initialised word embeddings; minilm: each word's embedding starts
-    #: as the mean of its word pieces' input embeddings in the packaged BERT (then trained)
-    word_init: str = "random"
+    word_dim: int = 100  #: word embedding size (randomly initialised, as the paper's)
     position_dim: int = 20
     max_distance: int = 30  #: positions beyond are clipped
     hidden: int = 128  #: LSTM units per direction
@@ -94,10 +91,6 @@ class _Encoder(nn.Module):
         self.cfg = cfg
         self.vocab = {w: i + 2 for i, w in enumerate(vocab)}  # 0 pad, 1 unknown
         self.words = nn.Embedding(len(vocab) + 2, cfg.word_dim, padding_idx=0)
-        if cfg.word_init == "minilm":
-            _init_from_encoder(self.words, vocab)
-        elif cfg.word_init != "random":
-            raise SystemExit(f"kgad.extract: word_init {cfg.word_init!r} is not allowed (allowed: random, minilm)")
         self.to_head = nn.Embedding(2 * cfg.max_distance + 1, cfg.position_dim)
         self.to_tail = nn.Embedding(2 * cfg.max_distance + 1, cfg.position_dim)
         self.lstm = nn.LSTM(cfg.word_dim + 2 * cfg.position_dim, cfg.hidden, batch_first=True, bidirectional=True)
@@ -122,24 +115,6 @@ class _Encoder(nn.Module):
         tails = torch.tensor([r[2] for r in rows])
         index = torch.arange(len(rows))
         return h, mask, h[index, heads], h[index, tails]
-
-
-def _init_from_encoder(embedding: nn.Embedding, vocab: list[str]) -> None:
-    """Start each word's embedding at the mean of its word pieces' input embeddings in the
-    packaged BERT (markers and unknown words keep their random start)."""
-    from kgad.extract.encoder import build_encoder
-
-    tokenizer, encoder = build_encoder("minilm")
-    table = encoder.get_input_embeddings().weight.detach()
-    if table.shape[1] != embedding.embedding_dim:
-        raise SystemExit(f"kgad.extract: word_init=minilm needs word_dim={table.shape[1]}, not {embedding.embedding_dim}")
-    with torch.no_grad():
-        for i, word in enumerate(vocab):
-            if word.startswith("<"):
-                continue
-            ids = tokenizer(word, add_special_tokens=False)["input_ids"]
-            if ids:
-                embedding.weight[i + 2] = table[ids].mean(0)
 
 
 class AttentionGated(nn.Module):
