@@ -60,13 +60,13 @@ def test_the_cli_evaluates_predicts_and_builds(trained, tmp_path, capsys):
     readme = tmp_path / "README.md"
     from kgad.extract.report import BEGIN, END
 
-    readme.write_text(f"x\n{BEGIN}\nold\n{END}\ny\n")
+    readme.write_text(f"x\n{BEGIN}\nOLD-TABLE\n{END}\ny\n")
     assert main(["evaluate", "--models", str(models), "--root", str(root), "--table", str(readme)]) == 0
     out = capsys.readouterr().out
     last = json.loads(out.strip().splitlines()[-1])
     assert set(last["ner"]) == {"precision", "recall", "f1"} and set(last["re"]) == {"precision", "recall", "f1"}
     assert "PARAMETER" in out and "micro" in out
-    assert "| entities | BERT + CRF (ours, the paper's) |" in readme.read_text() and "old" not in readme.read_text()
+    assert "| entities | BERT + CRF (ours, the paper's) |" in readme.read_text() and "OLD-TABLE" not in readme.read_text()
 
     assert main(["predict", "--models", str(models), "PU pads suit the egg because their friction coefficient is high."]) == 0
     found = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
