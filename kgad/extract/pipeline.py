@@ -46,7 +46,7 @@ class Plan:
     def reduced(cls, encoder: str = "minilm", seed: int = 0) -> Plan:
         """The test suite's: fewer epochs, the same models."""
         plan = cls.full(encoder, seed)
-        return cls(replace(plan.tagger, epochs=3), replace(plan.bilstm_crf, epochs=10),
+        return cls(replace(plan.tagger, epochs=4, lr=1e-4), replace(plan.bilstm_crf, epochs=10),
                    replace(plan.classifier, epochs=6), replace(plan.plain, epochs=6))
 
 
