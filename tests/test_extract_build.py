@@ -97,3 +97,15 @@ def test_build_keeps_the_files_mode(tmp_path):
     assert stat.S_IMODE(graph.stat().st_mode) == 0o640
     with pytest.raises(SystemExit, match="no folder"):
         add(tmp_path / "missing" / "g.ttl", [("doc.txt", PADS)], INFO)
+
+
+def test_a_refused_triple_is_found_whatever_prefixes_the_graph_binds(tmp_path):
+    """The graph's files may bind no prefix for the extracted nodes: a domain violation (no path)
+    must still be traced to its triple, not taken for a graph that was invalid before."""
+    graph = tmp_path / "g.ttl"
+    graph.write_text("")  # a new file: the shipped ontology is its base, no kgadx prefix anywhere
+    control = sentence("Force control is controlled by impedance control.",
+                       [("Force control", "CONTROL"), ("impedance control", "CONTROL")], [("CONTROLLED_BY", 0, 1)])
+    result = add(graph, [("doc.txt", control), ("doc.txt", PADS)], INFO)
+    assert len(result.refused) == 1 and "kgad:controlledBy is stated on" in result.refused[0]
+    assert sorted(t.relation for t in result.added) == ["MADE_OF", "SUITABLE_FOR"]

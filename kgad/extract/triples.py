@@ -26,7 +26,7 @@ from typing import Any
 
 import rdflib
 from rdflib import RDF, RDFS, XSD, Literal, Namespace, URIRef
-from rdflib.namespace import DCTERMS, PROV
+from rdflib.namespace import DCTERMS, PROV, SKOS
 
 from kgad.extract.predict import Entity, Extracted
 from kgad.extract.schema import ENTITY_TYPES, RELATIONS
@@ -179,6 +179,8 @@ def _check(graph: rdflib.Graph, nodes: _Nodes, candidates: list[Triple], result:
     for _ in range(_MAX_ROUNDS):
         trial = rdflib.Graph()
         trial += graph
+        for prefix, ns in [*graph.namespaces(), ("kgad", KGAD), ("kgadx", KGADX), ("skos", SKOS)]:
+            trial.bind(prefix, ns, override=False)  # names in violations read as the shapes' messages do
         for iri in nodes.new:
             _entity_triples(trial, nodes, iri, KGADX["run-check"])
         for t in accepted:
