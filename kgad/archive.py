@@ -65,6 +65,7 @@ def export_runs(uri: str, experiment: str, running: bool = False) -> list[dict[s
     if found is None:
         raise SystemExit(f"kgad.archive: no experiment {experiment!r} in {uri}")
     runs = client.search_runs([found.experiment_id], max_results=50_000, order_by=["attributes.start_time ASC"])
+    original = {r.info.run_id: r.data.tags.get(ARCHIVED_ID, r.info.run_id) for r in runs}
     records = []
     with tempfile.TemporaryDirectory(prefix="kgad-archive-") as tmp:
         for run in runs:
@@ -80,13 +81,16 @@ def export_runs(uri: str, experiment: str, running: bool = False) -> list[dict[s
                     texts[path] = Path(local).read_text(errors="replace")
                 else:
                     left_out.append(path)
+            tags = {k: v for k, v in sorted(run.data.tags.items()) if k != ARCHIVED_ID}
+            if RUN.parent in tags:  # a re-export names the parent by its original id too
+                tags[RUN.parent] = original.get(tags[RUN.parent], tags[RUN.parent])
             records.append({
                 "run_id": run.data.tags.get(ARCHIVED_ID, run_id),
                 "run_name": run.info.run_name,
                 "status": run.info.status,
                 "start_time": run.info.start_time,
                 "end_time": run.info.end_time,
-                "tags": {k: v for k, v in sorted(run.data.tags.items()) if k != ARCHIVED_ID},
+                "tags": tags,
                 "params": dict(sorted(run.data.params.items())),
                 "metrics": metrics,
                 "artifacts": texts,
@@ -99,8 +103,11 @@ def write_bundle(records: list[dict[str, Any]], path: Path) -> None:
     """Write the records, one JSON object a line, atomically."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
-    tmp.replace(path)
+    try:
+        tmp.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def read_bundle(path: Path) -> list[dict[str, Any]]:
@@ -126,35 +133,40 @@ def import_runs(records: list[dict[str, Any]], uri: str, experiment: str) -> dic
     from mlflow.entities import Metric, Param
 
     client, exp_id = open_experiment(uri, experiment)
-    present = {r.info.run_id for r in client.search_runs([exp_id], max_results=50_000)}
-    present |= {r.data.tags[ARCHIVED_ID] for r in client.search_runs([exp_id], max_results=50_000)
-                if ARCHIVED_ID in r.data.tags}
-    new_id = {rid: rid for rid in present}  # a parent already here keeps its id
+    new_id: dict[str, str] = {}  # an original run id -> the id of that run in this store
+    for r in client.search_runs([exp_id], max_results=50_000):
+        new_id[r.info.run_id] = r.info.run_id
+        if ARCHIVED_ID in r.data.tags:
+            new_id[r.data.tags[ARCHIVED_ID]] = r.info.run_id
     ordered = sorted(records, key=lambda r: RUN.parent in r["tags"])  # parents (no parent tag) first
     added = skipped = 0
     for record in ordered:
-        if record["run_id"] in present:
+        if record["run_id"] in new_id:
             skipped += 1
             continue
         tags = dict(record["tags"])
-        tags[ARCHIVED_ID] = record["run_id"]
         if RUN.parent in tags:
             tags[RUN.parent] = new_id.get(tags[RUN.parent], tags[RUN.parent])
         tags.pop("mlflow.runName", None)
         run = client.create_run(exp_id, start_time=record.get("start_time"), tags=tags,
-                                 run_name=record.get("run_name"))
+                                run_name=record.get("run_name"))
         run_id = run.info.run_id
+        try:
+            params = [Param(k, v) for k, v in record["params"].items()]
+            for i in range(0, len(params), 100):
+                client.log_batch(run_id, params=params[i : i + 100])
+            points = [Metric(key, value, timestamp, step)
+                      for key, history in record["metrics"].items() for step, timestamp, value in history]
+            for i in range(0, len(points), _BATCH):
+                client.log_batch(run_id, metrics=points[i : i + _BATCH])
+            for path, text in record.get("artifacts", {}).items():
+                client.log_text(run_id, text, path)
+            client.set_tag(run_id, ARCHIVED_ID, record["run_id"])  # last: a half-made run is no copy
+            client.set_terminated(run_id, record["status"], end_time=record.get("end_time"))
+        except BaseException:
+            client.delete_run(run_id)
+            raise
         new_id[record["run_id"]] = run_id
-        params = [Param(k, v) for k, v in record["params"].items()]
-        for i in range(0, len(params), 100):
-            client.log_batch(run_id, params=params[i : i + 100])
-        points = [Metric(key, value, timestamp, step)
-                  for key, history in record["metrics"].items() for step, timestamp, value in history]
-        for i in range(0, len(points), _BATCH):
-            client.log_batch(run_id, metrics=points[i : i + _BATCH])
-        for path, text in record.get("artifacts", {}).items():
-            client.log_text(run_id, text, path)
-        client.set_terminated(run_id, record["status"], end_time=record.get("end_time"))
         added += 1
     return {"added": added, "skipped": skipped}
 

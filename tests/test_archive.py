@@ -112,3 +112,22 @@ def test_exporting_from_a_store_that_is_not_there_creates_nothing(tmp_path):
     with pytest.raises(SystemExit, match="names no SQLite file"):
         export_runs(f"sqlite:///{tmp_path}/none.db", "mechanisms")
     assert not (tmp_path / "none.db").exists()
+
+
+def test_a_later_import_nests_new_cells_under_the_parent_imported_before(source, tmp_path):
+    records = export_runs(source, "mechanisms")
+    parent = next(r for r in records if r["run_name"] == "sweep")
+    first = [parent, next(r for r in records if r["run_name"] == "cell-1")]
+    target = f"sqlite:///{tmp_path}/b.db"
+    import_runs(first, target, "mechanisms")
+    assert import_runs(records, target, "mechanisms") == {"added": 2, "skipped": 2}
+    client = MlflowClient(tracking_uri=target)
+    exp = client.get_experiment_by_name("mechanisms").experiment_id
+    runs = {r.info.run_name: r for r in client.search_runs([exp])}
+    assert {runs[n].data.tags[RUN.parent] for n in ("cell-1", "cell-2", "cell-3")} == {runs["sweep"].info.run_id}
+    again = f"sqlite:///{tmp_path}/c.db"  # a bundle exported from the target nests in a third store too
+    import_runs(export_runs(target, "mechanisms"), again, "mechanisms")
+    client = MlflowClient(tracking_uri=again)
+    exp = client.get_experiment_by_name("mechanisms").experiment_id
+    runs = {r.info.run_name: r for r in client.search_runs([exp])}
+    assert runs["cell-2"].data.tags[RUN.parent] == runs["sweep"].info.run_id

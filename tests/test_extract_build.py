@@ -15,7 +15,7 @@ from rdflib.namespace import PROV, SKOS
 from kgad.extract.predict import Entity, Extracted, Relation
 from kgad.extract.schema import ENTITY_TYPES, RELATIONS
 from kgad.extract.triples import EXTRACTED_FILE, KGADX, add, schema_map
-from kgad.kg import KGAD, load_graph
+from kgad.kg import DEFAULT_PATH, KGAD, load_graph
 
 INFO = {"tagger": "bert_crf", "classifier": "bilstm_att", "data": "abc"}
 
@@ -77,7 +77,7 @@ def test_a_triple_the_shapes_refuse_is_named_and_the_rest_lands(tmp_path):
 def test_an_entity_named_like_an_individual_of_its_class_is_that_individual(tmp_path):
     folder = tmp_path / "graph"
     folder.mkdir()
-    for f in sorted((KGAD_DATA := __import__("kgad.kg.graph", fromlist=["DEFAULT_PATH"]).DEFAULT_PATH).glob("*.ttl")):
+    for f in sorted(DEFAULT_PATH.glob("*.ttl")):
         (folder / f.name).write_text(f.read_text())
     label = str(load_graph().value(KGAD.GraspFunction, RDFS.label))
     s = sentence(f"Fingers are used for {label}.", [("Fingers", "STRUCTURE"), (label, "FUNCTION")],
@@ -86,7 +86,6 @@ def test_an_entity_named_like_an_individual_of_its_class_is_that_individual(tmp_
     assert result.file == folder / EXTRACTED_FILE and len(result.added) == 1
     g = load_graph(folder)  # the whole folder still conforms to the shapes
     assert (KGADX["structure-fingers"], KGAD.hasFunction, KGAD.GraspFunction) in g
-    assert KGAD_DATA.is_dir()
 
 
 def test_build_keeps_the_files_mode(tmp_path):

@@ -88,6 +88,7 @@ def _ann(tmp_path, body: str):
     ("The [pads|STRUCTURE] suit the [egg|OBJECT].\n@ SUITABLE_FOR | pads | egg\n@ NONE | egg | pads\n",
      "already has a relation"),
     ("@ IS_A | a | b\n", "before any sentence"),
+    ("[PU|MATERIAL] and [PU|MATERIAL] [pads|STRUCTURE].\n@ MADE_OF | pads | PU#0\n", "a number >= 1"),
 ])
 def test_a_bad_relation_line_is_refused_by_line(tmp_path, body, message):
     with pytest.raises(corpus.CorpusError, match=message):

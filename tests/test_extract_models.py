@@ -70,13 +70,17 @@ def test_relation_networks_score_the_nine_labels_and_round_trip(kind, tmp_path):
 
 def test_the_attention_weights_of_each_relation_sum_to_one_over_the_words():
     cfg = relations.RelationConfig(hidden=8, word_dim=8, position_dim=4, relation_dim=4, attention_dim=8)
-    net = relations.build(cfg, _examples()).net
-    seen = {}
-    handle = net.v.register_forward_hook(lambda m, i, o: seen.setdefault("e", o))
+    short = {"tokens": ["PU", "pads"], "head": {"start": 1, "end": 2, "type": "STRUCTURE"},
+             "tail": {"start": 0, "end": 1, "type": "MATERIAL"}, "relation": "MADE_OF"}
+    batch = [*_examples(), short]  # 10, 10 and 6 marked words
+    net = relations.build(cfg, batch).net
     net.eval()
-    net(_examples())
-    handle.remove()
-    assert seen["e"].shape[:2] == (2, 8)  # (batch, relations, words, 1): one score per relation and word
+    with torch.no_grad():
+        h, mask, _, _ = net.encoder(batch)
+        _, alpha = net.attention(h, mask)
+    assert alpha.shape == (3, 8, h.shape[1])  # (batch, relations, words)
+    assert torch.allclose(alpha.sum(-1), torch.ones(3, 8))
+    assert float(alpha[2, :, 6:].abs().max()) == 0.0  # no weight on the short sentence's padding
 
 
 def test_word_pieces_take_each_words_first_piece_and_the_crf_sees_every_first_word():
@@ -85,8 +89,7 @@ def test_word_pieces_take_each_words_first_piece_and_the_crf_sees_every_first_wo
     sentences = [["PU", "pads", "suit", "eggs"], ["Impedance", "control"]]
     emissions, mask = tagger.net.emissions(sentences)
     assert emissions.shape == (2, 4, len(TAGS))
-    assert mask.tolist() == [[True] * 4, [True, True, False, False]]
-    assert bool(mask[:, 0].all())  # pytorch-crf needs the first timestep unmasked
+    assert mask.tolist() == [[True] * 4, [True, True, False, False]]  # the first word unmasked (pytorch-crf)
     loss = tagger.loss([(sentences[1], ["B-CONTROL", "I-CONTROL"])])
     assert torch.isfinite(loss) and loss.item() > 0
 
@@ -112,3 +115,13 @@ def test_extraction_uses_only_the_graphs_public_api():
                 assert node.module == "kgad.kg", f"{path.name} imports {node.module}: use kgad.kg's public API"
                 for alias in node.names:
                     assert alias.name in kgad.kg.__all__, f"{path.name} imports kgad.kg.{alias.name}, not in __all__"
+
+
+def test_training_a_subset_keeps_the_manifest_of_the_others(tmp_path):
+    from kgad.extract import pipeline
+
+    pipeline.train(tmp_path, only=("gazetteer",), quiet=True)
+    manifest = pipeline.train(tmp_path, only=("features",), quiet=True)
+    assert set(manifest["models"]) == {"gazetteer", "features"}
+    assert set(pipeline.evaluate(tmp_path, pipeline.CORPORA / "ner" / "dev.conll",
+                                 pipeline.CORPORA / "re" / "dev.jsonl")["manifest"]["models"]) == {"gazetteer", "features"}

@@ -61,7 +61,7 @@ _FIG_REF = re.compile(r"\s*\((?:see\s+)?(?:fig(?:ure)?s?\.?|table|tab\.|eq(?:uat
 _BULLET = re.compile(r"^(?:[-•*▪◦]|\d+[.)]|[a-z]\))\s+")
 _TABLE_ROW = re.compile(r"\|.*\||\t\S.*\t")
 _ABBREVIATIONS = ("e.g.", "i.e.", "fig.", "figs.", "eq.", "eqs.", "approx.", "etc.", "vs.", "no.", "cf.", "al.",
-                  "ca.", "min.", "max.", "resp.", "incl.", "approx.", "dia.", "nom.")
+                  "ca.", "min.", "max.", "resp.", "incl.", "dia.", "nom.")
 _QUOTES = str.maketrans({"\u2018": "'", "\u2019": "'", "\u201c": '"', "\u201d": '"', "\u00a0": " ", "\u202f": " ",
                          "\u00ad": ""})
 
@@ -248,7 +248,9 @@ def parse_sentence(line: str, where: str, doc: str = "", number: int = 0) -> Sen
 def _find(sentence: Sentence, surface: str, where: str) -> int:
     name, _, nth = surface.partition("#")
     hits = [i for i, s in enumerate(sentence.spans) if s.text == name.strip()]
-    k = int(nth) if nth.isdigit() else 1
+    if nth and (not nth.isdigit() or int(nth) < 1):
+        raise CorpusError(f"{where}: {surface!r}: an occurrence is written {name.strip()}#1, #2, ... (a number >= 1)")
+    k = int(nth) if nth else 1
     if len(hits) < k:
         raise CorpusError(f"{where}: {surface!r} names no entity of its sentence "
                           f"(its entities: {', '.join(s.text for s in sentence.spans) or 'none'})")
@@ -386,20 +388,19 @@ def build(root: Path = CORPORA) -> dict[str, dict[str, dict[str, int]]]:
     (root / "cleaned").mkdir(exist_ok=True)
     for doc in docs:
         (root / "cleaned" / f"{doc.name}.txt").write_text("".join(s.text + "\n" for s in doc.sentences))
+    (root / "ner").mkdir(exist_ok=True)
+    (root / "re").mkdir(exist_ok=True)
     for split in SPLITS:
         part = [s for d in docs if splits[d.name] == split for s in d.sentences]
-        (root / "ner").mkdir(exist_ok=True)
-        (root / "re").mkdir(exist_ok=True)
         (root / "ner" / f"{split}.conll").write_text(conll(part))
         (root / "re" / f"{split}.jsonl").write_text(relation_lines(part))
     table = counts(docs, splits)
     (root / "counts.json").write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
     readme = root / "README.md"
-    if readme.is_file() and COUNTS_BEGIN in readme.read_text():
-        body = readme.read_text()
-        head, rest = body.split(COUNTS_BEGIN, 1)
-        _, tail = rest.split(COUNTS_END, 1)
-        readme.write_text(f"{head}{COUNTS_BEGIN}\n{counts_markdown(table)}\n{COUNTS_END}{tail}")
+    if readme.is_file():
+        from kgad.tables import write_between
+
+        write_between(readme, COUNTS_BEGIN, COUNTS_END, counts_markdown(table), "kgad.extract corpus")
     return table
 
 

@@ -70,7 +70,8 @@ def word_pieces(tokenizer: Any, sentences: list[list[str]]) -> Pieces:
     """Encode sentences given as words; a sentence too long for the encoder is refused."""
     enc = tokenizer(sentences, is_split_into_words=True, truncation=False, padding=True, return_tensors="pt")
     if enc["input_ids"].shape[1] > MAX_PIECES:
-        raise ValueError(f"a sentence of {enc['input_ids'].shape[1]} word pieces is longer than {MAX_PIECES}")
+        longest = max(sentences, key=len)
+        raise ValueError(f"a sentence is longer than the encoder's {MAX_PIECES} word pieces: {' '.join(longest)[:200]!r}")
     width = max(len(s) for s in sentences)
     first = torch.zeros(len(sentences), width, dtype=torch.long)
     mask = torch.zeros(len(sentences), width, dtype=torch.bool)
@@ -82,5 +83,6 @@ def word_pieces(tokenizer: Any, sentences: list[list[str]]) -> Pieces:
                 first[b, word] = piece
                 mask[b, word] = True
         if len(seen) != len(words):
-            raise ValueError(f"words without a word piece in {words}")
+            missing = [w for i, w in enumerate(words) if i not in seen]
+            raise ValueError(f"the tokenizer gives no word piece for {missing!r} in {' '.join(words)[:200]!r}")
     return Pieces(dict(enc), first, mask)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -87,6 +88,15 @@ def train(models: Path = MODELS, root: Path = CORPORA, plan: Plan | None = None,
     manifest: dict[str, Any] = {"data": data_hash(train_ner, train_re, dev_ner, dev_re),
                                 "train_sentences": len(tagged), "train_pairs": len(pairs), "models": {}}
     models.mkdir(parents=True, exist_ok=True)
+    before = models / "manifest.json"
+    if before.is_file():  # a subset (--only) keeps the others' entries if they learnt from the same data
+        old = json.loads(before.read_text())
+        if old.get("data") == manifest["data"]:
+            manifest["models"] = old.get("models", {})
+        else:  # models trained on other data would be scored beside these: remove them
+            for name in old.get("models", {}):
+                if name not in only:
+                    shutil.rmtree(models / name, ignore_errors=True)
 
     def record(name: str, model: Any, tic: float, result: dict[str, float], config: Any = None) -> None:
         model.save(models / name)

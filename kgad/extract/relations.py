@@ -137,13 +137,18 @@ class AttentionGated(nn.Module):
         self.score = nn.Sequential(nn.Linear(3 * d, d), nn.Tanh(), nn.Linear(d, 1))  # [h_head ; h_tail ; u_k]
         self.none = nn.Sequential(nn.Linear(3 * d, d), nn.Tanh(), nn.Linear(d, 1))  # [h_head ; h_tail ; s_g]
 
+    def attention(self, h: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The sentence's global representation s_g (B, d) and each relation's weights over the
+        words alpha (B, K, L), zero on padding (eqs. 9-11)."""
+        weights = mask.unsqueeze(-1).float()
+        s_g = (h * weights).sum(1) / weights.sum(1)
+        e = self.v(torch.tanh(self.w_h(h).unsqueeze(1) + self.w_r(self.relations)[None, :, None, :]
+                              + self.w_g(s_g)[:, None, None, :])).squeeze(-1)
+        return s_g, torch.softmax(e.masked_fill(~mask.unsqueeze(1), float("-inf")), dim=-1)
+
     def forward(self, batch: list[Example]) -> torch.Tensor:
         h, mask, head, tail = self.encoder(batch)  # h: (B, L, d)
-        weights = mask.unsqueeze(-1).float()
-        s_g = (h * weights).sum(1) / weights.sum(1)  # the global representation (B, d)
-        e = self.v(torch.tanh(self.w_h(h).unsqueeze(1) + self.w_r(self.relations)[None, :, None, :]
-                              + self.w_g(s_g)[:, None, None, :])).squeeze(-1)  # (B, K, L), eqs. 9-10
-        alpha = torch.softmax(e.masked_fill(~mask.unsqueeze(1), float("-inf")), dim=-1)  # eq. 11
+        s_g, alpha = self.attention(h, mask)
         s_k = torch.einsum("bkl,bld->bkd", alpha, h)  # eq. 12
         s_gk = s_g.unsqueeze(1).expand_as(s_k)
         g = torch.sigmoid(self.gate(torch.cat([s_gk, s_k], dim=-1)))  # eq. 13

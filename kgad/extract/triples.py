@@ -116,9 +116,10 @@ class _Nodes:
     def node(self, entity: Entity) -> URIRef:
         key = (entity.type, entity.text.lower())
         if key not in self.known:
-            iri = KGADX[f"{entity.type.lower()}-{_slug(entity.text)}"]
+            iri = KGADX[f"{entity.type.lower()}-{_slug(entity.text)}"]  # "finger-length" is "finger length"
+            if iri not in self.new and (iri, RDF.type, None) not in self.graph:
+                self.new[iri] = entity
             self.known[key] = iri
-            self.new[iri] = entity
         return self.known[key]
 
 

@@ -73,10 +73,10 @@ def append_atomically(target: Path, new: rdflib.Graph, path: str | os.PathLike[s
     text = old + ("\n" if old and not old.endswith("\n") else "") + head + new.serialize(format="turtle")
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     tmp = Path(tmp_name)
-    umask = os.umask(0)  # mkstemp makes the file 0600: give it the target's mode
-    os.umask(umask)
-    os.chmod(tmp, (target.stat().st_mode & 0o7777) if target.exists() else (0o666 & ~umask))
     try:
+        umask = os.umask(0)  # mkstemp makes the file 0600: give it the target's mode
+        os.umask(umask)
+        os.chmod(tmp, (target.stat().st_mode & 0o7777) if target.exists() else (0o666 & ~umask))
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
             fh.flush()
