@@ -62,11 +62,14 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.bench_sweep)
 	$(PY) -m kgad.bench_sweep --cells 4 --jobs 2 --rounds 2
 
-TABLES := learners_cube ppo_tasks_eval100 mechanisms ppo_lr ppo_search
+TABLES := learners_cube ppo_tasks_eval100 mechanisms ppo_lr ppo_search ppo_baseline
 
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
 	for e in $(TABLES); do $(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
+
+ppo-baseline: $(STAMP)  ## plain PPO on the cube at the best setting of experiment=ppo_search (read from its runs in $(TRACKING_URI)), 3 seeds x budget=paper,long
+	$(PY) -m kgad.run experiment=ppo_baseline tracking.uri=$(TRACKING_URI) $$($(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment ppo_search --best)
 
 extract: $(STAMP)  ## knowledge extraction: write the corpus's split files, train the entity and relation models (ours and the baselines), evaluate them on the test split into the README
 	$(PY) -m kgad.extract corpus

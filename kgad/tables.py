@@ -7,6 +7,11 @@ logged parameter that differs between cells sharing those tags (a hyperparameter
 deviation over its seeds. Runs that did not finish (FAILED, KILLED, still RUNNING) are counted
 beside, never averaged in. ``--readme`` rewrites the README between the experiment's markers
 (:func:`markers`). The last stdout line is JSON.
+
+``--best`` instead prints one line, the Hydra overrides of the best row's varied parameters
+(ranked by :data:`RANKING`), so a search's winner is carried into the next experiment as measured,
+not typed: ``python -m kgad.run experiment=ppo_baseline $(python -m kgad.tables --experiment
+ppo_search --best)``. The ranking goes to stderr.
 """
 
 from __future__ import annotations
@@ -49,6 +54,30 @@ class Row:
     mean: dict[str, float]
     std: dict[str, float]
     unfinished: dict[str, int] = field(default_factory=dict)  #: status -> runs of the group that did not finish
+
+
+#: How :func:`best` ranks rows: the task's success rate, then the lift rate (what a learner that
+#: never places still achieves), then the evaluation reward (the one yardstick, the sweepers' objective).
+RANKING: tuple[str, ...] = (RUN.success_rate, RUN.lift_rate, RUN.objective)
+
+
+def best(table: list[Row]) -> Row:
+    """The row with the highest means, compared by :data:`RANKING` in order (a row lacking a metric
+    ranks last on it)."""
+    if not table:
+        raise SystemExit("kgad.tables: the experiment has no runs to choose the best setting from")
+    return max(table, key=lambda r: tuple(r.mean.get(m, float("-inf")) for m in RANKING))
+
+
+def overrides(row: Row) -> str:
+    """The Hydra overrides that set the parameters varied beyond the tags to the row's values
+    (``algo.lr=0.0003 algo.obs_norm=true``); booleans lower-cased as Hydra writes them."""
+    varied = [k for k in row.group if k not in GROUP_TAGS]
+    if not varied:
+        raise SystemExit("kgad.tables: the experiment's cells differ in no logged parameter beyond their tags "
+                         "(no search to take a best setting from)")
+    fmt = {"True": "true", "False": "false"}
+    return " ".join(f"{k}={fmt.get(row.group[k], row.group[k])}" for k in varied)
 
 
 def markers(experiment: str) -> tuple[str, str]:
@@ -164,7 +193,19 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--readme", type=Path)
     parser.add_argument("--missing-ok", action="store_true",
                         help="an experiment the store lacks leaves its table as it is (exit 0) instead of failing")
+    parser.add_argument("--best", action="store_true",
+                        help="print only the Hydra overrides of the best row's varied parameters (ranked by "
+                             "success, lift, then evaluation reward); the ranking goes to stderr")
     args = parser.parse_args(argv)
+    if args.best:
+        table = rows(args.tracking_uri, args.experiment)
+        winner = best(table)
+        ranked = sorted(table, key=lambda r: tuple(r.mean.get(m, float("-inf")) for m in RANKING), reverse=True)
+        print(markdown(ranked), file=sys.stderr)
+        print(f"kgad.tables: best of {len(table)} rows of {args.experiment!r} by {', '.join(RANKING)}: "
+              f"{overrides(winner)} (seeds {','.join(winner.seeds)})", file=sys.stderr)
+        print(overrides(winner))
+        return 0
     try:
         table = rows(args.tracking_uri, args.experiment)
     except SystemExit as err:

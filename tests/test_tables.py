@@ -7,7 +7,7 @@ import mlflow
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad.tables import main, markdown, markers, rows, write_between
+from kgad.tables import Row, best, main, markdown, markers, overrides, rows, write_between
 
 
 def log(client: MlflowClient, exp: str, algo: str, seed: int, success: float, status: str = "FINISHED") -> None:
@@ -97,4 +97,30 @@ def test_a_hyperparameter_search_gets_a_row_and_a_column_per_varied_parameter(tm
     assert table[1].mean["eval/success_rate"] == pytest.approx(0.3)
     head = markdown(table).splitlines()[0]
     assert "| algo.lr | seeds |" in head and "design.resolved.length" not in head
+    mlflow.set_tracking_uri(None)
+
+
+def test_best_carries_the_winning_setting_of_a_search_as_overrides(tmp_path, capsys):
+    """The best row is ranked by success, then lift, then evaluation reward (a search where nothing
+    succeeds is decided by lift); its varied parameters come out as Hydra overrides."""
+    uri = f"sqlite:///{tmp_path}/t.db"
+    client = MlflowClient(tracking_uri=uri)
+    exp = client.create_experiment("ppo_search")
+    cells = (("0.005", "False", 0.0, 0.1, 50.0), ("0.005", "True", 0.0, 0.4, -10.0),
+             ("0.0003", "False", 0.0, 0.4, 5.0), ("0.0003", "True", 0.0, 0.0, 90.0))
+    for lr, norm, success, lift, reward in cells:
+        run = client.create_run(exp, tags={"task": "cube", "algo": "ppo", "kg_prior": "off", "seed": "1"})
+        for name, value in (("algo.lr", lr), ("algo.obs_norm", norm), ("seed", "1")):
+            client.log_param(run.info.run_id, name, value)
+        for name, value in (("eval/success_rate", success), ("eval/lift_rate", lift), ("eval/avg_reward", reward)):
+            client.log_metric(run.info.run_id, name, value)
+        client.set_terminated(run.info.run_id, "FINISHED")
+    assert main(["--tracking-uri", uri, "--experiment", "ppo_search", "--best"]) == 0
+    out = capsys.readouterr()
+    assert out.out == "algo.lr=0.0003 algo.obs_norm=false\n"  # lift 0.4 ties; the reward decides
+    assert "best of 4 rows" in out.err
+    with pytest.raises(SystemExit, match="differ in no logged parameter"):
+        overrides(Row(group={"task": "cube", "algo": "ppo"}, seeds=["1"], mean={}, std={}))
+    with pytest.raises(SystemExit, match="no runs to choose"):
+        best([])
     mlflow.set_tracking_uri(None)
