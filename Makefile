@@ -62,7 +62,7 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.bench_sweep)
 	$(PY) -m kgad.bench_sweep --cells 4 --jobs 2 --rounds 2
 
-TABLES := learners_cube ppo_tasks_eval100 mechanisms ppo_lr ppo_search ppo_baseline
+TABLES := learners_cube ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline
 
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
