@@ -28,6 +28,8 @@ SAMPLE = """
 @prefix owl:  <http://www.w3.org/2002/07/owl#> .
 @prefix xsd:  <http://www.w3.org/2001/XMLSchema#> .
 @prefix dcterms: <http://purl.org/dc/terms/> .
+@prefix qudt: <http://qudt.org/schema/qudt/> .
+@prefix unit: <http://qudt.org/vocab/unit/> .
 
 <https://kgad.dev/ontology> a owl:Ontology ; rdfs:label "sample" .
 kgad:Material a owl:Class ; rdfs:label "material" .
@@ -35,7 +37,7 @@ kgad:GraspObject a owl:Class ; rdfs:label "graspable object" .
 kgad:Rule a owl:Class .
 kgad:DesignParameter a owl:Class .
 kgad:hasMaterial a owl:ObjectProperty ; rdfs:domain kgad:GraspObject ; rdfs:range kgad:Material .
-kgad:mass a owl:DatatypeProperty ; rdfs:range xsd:double ; kgad:unit "kg" .
+kgad:mass a owl:DatatypeProperty ; rdfs:range xsd:double ; qudt:hasUnit unit:KiloGM .
 kgad:Eggshell a kgad:Material ; rdfs:label "hen's egg (shell)" ; kgad:density "1060.0"^^xsd:double .
 kgad:Egg a kgad:GraspObject ;
     rdfs:label "Egg" ;
