@@ -108,3 +108,29 @@ def test_importing_the_config_schemas_does_not_import_the_physics_engine_or_torc
     code = "import sys, kgad.config; print(sorted({'pybullet', 'torch'} & set(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_an_experiment_file_overrides_the_root_configs_own_keys(tmp_path):
+    """An experiment's root keys (the seed, a generic default) take effect: the root config's own
+    values come before the experiment in the defaults list, not after it (where they would
+    silently win over the experiment's)."""
+    import shutil
+
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from kgad.config import register_configs
+
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF_DIR, conf)
+    (conf / "experiment" / "probe.yaml").write_text(
+        "# @package _global_\nseed: 7\ngeneric:\n  length: {default: 0.05}\nbudget:\n  eval_grasps: 3\n")
+    register_configs()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+            cfg = compose(config_name="config", overrides=["experiment=probe"])
+            assert (cfg.seed, cfg.generic.length.default, cfg.budget.eval_grasps) == (7, 0.05, 3)
+            assert compose(config_name="config", overrides=["experiment=probe", "seed=3"]).seed == 3
+    finally:
+        GlobalHydra.instance().clear()
