@@ -61,12 +61,17 @@ class Row:
 RANKING: tuple[str, ...] = (RUN.success_rate, RUN.lift_rate, RUN.objective)
 
 
+def ranked(table: list[Row]) -> list[Row]:
+    """The rows best first, their means compared by :data:`RANKING` in order (a row lacking a
+    metric ranks last on it)."""
+    return sorted(table, key=lambda r: tuple(r.mean.get(m, float("-inf")) for m in RANKING), reverse=True)
+
+
 def best(table: list[Row]) -> Row:
-    """The row with the highest means, compared by :data:`RANKING` in order (a row lacking a metric
-    ranks last on it)."""
+    """The first row of :func:`ranked`."""
     if not table:
         raise SystemExit("kgad.tables: the experiment has no runs to choose the best setting from")
-    return max(table, key=lambda r: tuple(r.mean.get(m, float("-inf")) for m in RANKING))
+    return ranked(table)[0]
 
 
 def overrides(row: Row) -> str:
@@ -200,8 +205,7 @@ def main(argv: list[str]) -> int:
     if args.best:
         table = rows(args.tracking_uri, args.experiment)
         winner = best(table)
-        ranked = sorted(table, key=lambda r: tuple(r.mean.get(m, float("-inf")) for m in RANKING), reverse=True)
-        print(markdown(ranked), file=sys.stderr)
+        print(markdown(ranked(table)), file=sys.stderr)
         print(f"kgad.tables: best of {len(table)} rows of {args.experiment!r} by {', '.join(RANKING)}: "
               f"{overrides(winner)} (seeds {','.join(winner.seeds)})", file=sys.stderr)
         print(overrides(winner))
