@@ -318,8 +318,8 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
         wall = time.perf_counter() - start
         run.log_metrics(
             {
-                **result.metrics(),
-                **(base.metrics("base") if base is not None else {}),
+                **result.metrics(RUN.eval_prefix),
+                **(base.metrics(RUN.base_prefix) if base is not None else {}),
                 **({"time/base_eval_s": base.wall_time} if base is not None else {}),
                 "time/train_s": trained.wall_time,
                 "time/physics_train_s": trained.physics_time,

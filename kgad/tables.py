@@ -29,6 +29,14 @@ from kgad.tracking import RUN
 
 #: The tags that make a row: cells that differ only in their seed are replicates.
 GROUP_TAGS: tuple[str, ...] = (RUN.task, RUN.algo, RUN.kg_prior, RUN.mechanisms, RUN.budget, RUN.parameter, RUN.value)
+#: The learner's grasp reward minus the base controller's alone, per run (both are scored on the
+#: same attempts, so the difference is paired): what the trained policy adds to what it inherits.
+ADDED = "derived/added_grasp_reward"
+#: Derived per-run metrics: name -> (minuend, subtrahend), both logged metrics of the run.
+DERIVED: dict[str, tuple[str, str]] = {ADDED: (RUN.grasp_reward, RUN.base(RUN.grasp_reward))}
+#: Decimals of a metric's cells (default 1): per-grasp rewards lie near 15, and what separates a
+#: learner from its base controller is a few hundredths.
+DECIMALS: dict[str, int] = {RUN.grasp_reward: 2, RUN.base(RUN.grasp_reward): 2, ADDED: 3}
 #: The metrics of a row (mean and standard deviation over its seeds), with their column titles.
 COLUMNS: dict[str, str] = {
     RUN.success_rate: "success",
@@ -36,8 +44,9 @@ COLUMNS: dict[str, str] = {
     RUN.objective: "eval reward",
     RUN.grasp_reward: "grasp reward",
     # the base controller alone on the same attempts (action_prior cells): what the learner adds
-    "base/success_rate": "base success",
-    "base/grasp_reward": "base grasp reward",
+    RUN.base(RUN.success_rate): "base success",
+    RUN.base(RUN.grasp_reward): "base grasp reward",
+    ADDED: "learner − base",
     "time/cell_s": "cell s",
     "time/train_s": "train s",
     "time/learn_s": "learn s",
@@ -128,7 +137,7 @@ def rows(uri: str, experiment: str) -> list[Row]:
         for r in runs:
             if r.info.status != "FINISHED":
                 unfinished[r.info.status] = unfinished.get(r.info.status, 0) + 1
-        values = {m: [r.data.metrics[m] for r in done if m in r.data.metrics] for m in COLUMNS}
+        values = {m: [v for r in done if (v := _metric(r.data.metrics, m)) is not None] for m in COLUMNS}
         out.append(Row(
             group=dict(zip(names, key, strict=True)),
             seeds=sorted((r.data.tags.get(RUN.seed, "?") for r in done), key=lambda x: (len(x), x)),
@@ -137,6 +146,15 @@ def rows(uri: str, experiment: str) -> list[Row]:
             unfinished=unfinished,
         ))
     return out
+
+
+def _metric(metrics: dict[str, float], name: str) -> float | None:
+    """A run's value of a column: a logged metric, or a derived one (:data:`DERIVED`) when the run
+    logged both of its terms; None when it has neither."""
+    if name in DERIVED:
+        a, b = DERIVED[name]
+        return metrics[a] - metrics[b] if a in metrics and b in metrics else None
+    return metrics.get(name)
 
 
 #: Parameters that never split a group: the seed makes replicates, and what does not change a
@@ -185,7 +203,8 @@ def markdown(table: list[Row]) -> str:
             elif m.endswith("_rate"):
                 cells.append(f"{r.mean[m]:.1%} ± {r.std[m]:.1%}")
             else:
-                cells.append(f"{r.mean[m]:.1f} ± {r.std[m]:.1f}")
+                d = DECIMALS.get(m, 1)
+                cells.append(f"{r.mean[m]:.{d}f} ± {r.std[m]:.{d}f}")
         cells.append(", ".join(f"{n} {s}" for s, n in sorted(r.unfinished.items())) or "-")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -59,11 +59,20 @@ class RunContract:
     lift_rate: str = "eval/lift_rate"
     grasp_reward: str = "eval/grasp_reward"  #: the evaluation reward per grasp
     frames: str = "train/frames"  #: the frames the learner really trained on
+    eval_prefix: str = "eval"  #: the policy's evaluation metrics, ``eval/<name>``
+    base_prefix: str = "base"  #: the base controller's alone on the same attempts (action_prior cells)
     # artifacts
     config_file: str = "config.yaml"
     design_file: str = "design.json"
     policy_file: str = "policy.pt"
     error_file: str = "error.txt"
+
+    def base(self, metric: str) -> str:
+        """The base controller's counterpart of a policy evaluation metric (``eval/x`` -> ``base/x``)."""
+        head, _, name = metric.partition("/")
+        if head != self.eval_prefix:
+            raise ValueError(f"{metric!r} is no evaluation metric ({self.eval_prefix}/<name>)")
+        return f"{self.base_prefix}/{name}"
 
 
 #: The run contract of every cell.
