@@ -58,12 +58,13 @@ def all_runs(tmp_path: Path, parents: bool = False) -> list:
 def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finished_cells(tmp_path, launcher):
     proc = sweep(tmp_path, launcher)
     deadline = time.monotonic() + 300
-    while True:  # wait for cell 2 to be training, with curve points already in the store
+    while True:  # wait for a cell begun after one FINISHED to be training, its curve points in the store
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1][-3000:]
         found = all_runs(tmp_path)
-        running = [r for r in found if r.info.status == "RUNNING"]
-        if any(r.info.status == "FINISHED" for r in found) and running and any(
-                m.startswith("train/") for m in running[0].data.metrics):
+        ended = [r.info.end_time for r in found if r.info.status == "FINISHED"]
+        # a cell that began with the finished one (joblib's second) may be at its own end: not that one
+        later = [r for r in found if r.info.status == "RUNNING" and ended and r.info.start_time >= min(ended)]
+        if any(m.startswith("train/") for r in later for m in r.data.metrics):
             break
         time.sleep(0.3)
     workers = psutil.Process(proc.pid).children(recursive=True)
