@@ -46,7 +46,7 @@ ui: $(STAMP)  ## MLflow UI on http://127.0.0.1:5000 over the project's tracking 
 	$(VENV)/bin/mlflow ui --host 127.0.0.1 --port 5000 --backend-store-uri $(TRACKING_URI)
 
 server: $(STAMP) postgres  ## MLflow tracking server on PostgreSQL at http://127.0.0.1:5000 for several writers (cells: tracking=server)
-	$(PY) -m kgad.server --dir .kgad-server
+	$(PY) -m kgad.tracking.server --dir .kgad-server
 
 postgres:  ## install PostgreSQL's server programs if missing (Debian package; the tracking server's store)
 	@if ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || command -v initdb >/dev/null; then :; \
@@ -54,30 +54,30 @@ postgres:  ## install PostgreSQL's server programs if missing (Debian package; t
 	else sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; fi
 
 bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Stable-Baselines3; each learner's speed
-	$(PY) -m kgad.bench
+	$(PY) -m kgad.tools.bench.cell
 	# Stable-Baselines3 only as the benchmark's reference, --no-deps so the torch pin holds
 	$(PIP) install --quiet --no-deps 'stable-baselines3==2.9.2'
-	$(PY) -m kgad.bench_learners
+	$(PY) -m kgad.tools.bench.learners
 
-bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.bench_sweep)
-	$(PY) -m kgad.bench_sweep --cells 4 --jobs 2 --rounds 2
+bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.tools.bench.sweep)
+	$(PY) -m kgad.tools.bench.sweep --cells 4 --jobs 2 --rounds 2
 
 TABLES := learners_cube ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline
 
-reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.tables)
-	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
-	for e in $(TABLES); do $(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
+reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.reports.tables)
+	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.tracking.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
+	for e in $(TABLES); do $(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
 
 ppo-baseline: $(STAMP)  ## plain PPO on the cube at the best setting of experiment=ppo_search (read from its runs in $(TRACKING_URI)), 3 seeds x budget=paper,long
-	$(PY) -m kgad.run experiment=ppo_baseline tracking.uri=$(TRACKING_URI) $$($(PY) -m kgad.tables --tracking-uri $(TRACKING_URI) --experiment ppo_search --best)
+	$(PY) -m kgad.run experiment=ppo_baseline tracking.uri=$(TRACKING_URI) $$($(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment ppo_search --best)
 
 extract: $(STAMP)  ## knowledge extraction: write the corpus's split files, train the entity and relation models (ours and the baselines), evaluate them on the test split into the README
 	$(PY) -m kgad.extract corpus
 	$(PY) -m kgad.extract train
 	$(PY) -m kgad.extract evaluate --table README.md
 
-archive: $(STAMP)  ## write the runs of the README's experiments in $(TRACKING_URI) to experiments/runs/<experiment>.jsonl (kgad.archive; commit them)
-	for e in $(TABLES); do $(PY) -m kgad.archive export --tracking-uri $(TRACKING_URI) --experiment $$e --missing-ok || exit 1; done
+archive: $(STAMP)  ## write the runs of the README's experiments in $(TRACKING_URI) to experiments/runs/<experiment>.jsonl (kgad.tracking.archive; commit them)
+	for e in $(TABLES); do $(PY) -m kgad.tracking.archive export --tracking-uri $(TRACKING_URI) --experiment $$e --missing-ok || exit 1; done
 
 clean:  ## remove run outputs (keeps .venv and mlflow.db)
 	rm -rf outputs multirun .pytest_cache .ruff_cache .mypy_cache

@@ -30,7 +30,7 @@ hydra:
     chdir: false
   callbacks:
     sweep_run:   # a parent MLflow run per multirun: its cells, progress and ETA (kgad/sweep.py)
-      _target_: kgad.sweep.SweepRun
+      _target_: kgad.pipeline.sweep.SweepRun
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${task.name}_${parameter.name}
   sweep:

@@ -1,4 +1,4 @@
-"""Console plumbing shared by the command-line tools (``kgad.probe``, ``kgad.kg``, ...)."""
+"""Console plumbing shared by the command-line tools (``kgad.tools.probe``, ``kgad.kg``, ...)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Command line of one cell: ``python -m kgad.run task=gear algo=ppo kg_prior=on`` (``-m`` for sweeps).
 
-The composed config is typed here, once (:func:`kgad.config.typed`, which also refuses a value
+The composed config is typed here, once (:func:`kgad.pipeline.config.typed`, which also refuses a value
 that cannot work); returns ``eval/avg_reward`` so Hydra sweepers can optimise it.
 
 Exit codes of a single cell: 0 done, 2 a bad command line (a config value refused before any work
@@ -22,8 +22,8 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-import kgad.sweep
-from kgad.config import CONF_DIR, ConfigError, register_configs, typed
+from kgad.pipeline import sweep as sweeps
+from kgad.pipeline.config import CONF_DIR, ConfigError, register_configs, typed
 
 register_configs()
 
@@ -38,23 +38,25 @@ def main(cfg: DictConfig) -> float:
         cell_cfg = typed(cfg)  # before the heavy imports: a refusal costs no time
     except ConfigError as err:
         refuse(err, sweep)
-    from kgad.cell import cell_identity, finished_twin, run_cell
-    from kgad.resolve import DesignError
-    from kgad.tracking import RUN, Interrupted
+    from kgad.pipeline.cell import run_cell
+    from kgad.pipeline.identity import cell_identity, finished_twin
+    from kgad.pipeline.resolve import DesignError
+    from kgad.tracking.contract import RUN
+    from kgad.tracking.store import Interrupted
 
     hydra_cfg = HydraConfig.get()
-    if sweep and kgad.sweep.stopping(hydra_cfg.sweep.dir):
+    if sweep and sweeps.stopping(hydra_cfg.sweep.dir):
         print("kgad.run: not started: a signal is stopping the sweep", file=sys.stderr)
         return float("nan")
     cell_cfg.resume = sweep if cell_cfg.resume is None else cell_cfg.resume
     if sweep:
-        cell_cfg.tracking.parent_run = kgad.sweep.parent_of(hydra_cfg.sweep.dir)
+        cell_cfg.tracking.parent_run = sweeps.parent_of(hydra_cfg.sweep.dir)
     identity = cell_identity(cell_cfg)  # once: the graph's hash and the git commit are not free
     if cell_cfg.resume and (twin := finished_twin(cell_cfg, identity)) is not None:
         print(f"kgad.run: skipped: run {twin.info.run_id} of experiment '{cell_cfg.tracking.experiment}' already "
               f"FINISHED this cell (same config_hash; resume=false redoes it)", file=sys.stderr)
         if sweep:
-            kgad.sweep.count_skipped(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, int(hydra_cfg.job.num))
+            sweeps.count_skipped(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, int(hydra_cfg.job.num))
         return float(twin.data.metrics.get(RUN.objective, float("nan")))
     try:
         return run_cell(cell_cfg, identity).eval.avg_reward
@@ -62,10 +64,10 @@ def main(cfg: DictConfig) -> float:
         refuse(err, sweep)
     except Interrupted as err:
         print(f"kgad.run: {err}: the cell's run ends KILLED with what it logged", file=sys.stderr)
-        if sweep and kgad.sweep.in_worker():
+        if sweep and sweeps.in_worker():
             return float("nan")  # a launcher's worker: the sweep's main process is stopping the sweep
         if sweep:
-            kgad.sweep.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
+            sweeps.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
         sys.exit(128 + signal.Signals[err.signal].value)
 
 

@@ -9,7 +9,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig
 
-from kgad.config import CONF_DIR, Config, register_configs, typed
+from kgad.pipeline.config import CONF_DIR, Config, register_configs, typed
 
 
 @pytest.fixture
@@ -24,5 +24,5 @@ def compose_cfg() -> Iterator[Callable[..., DictConfig]]:
 
 @pytest.fixture
 def typed_cfg(compose_cfg) -> Callable[..., Config]:
-    """typed_cfg(*overrides) -> the composed config, typed as kgad.run types it (kgad.config.typed)."""
+    """typed_cfg(*overrides) -> the composed config, typed as kgad.run types it (kgad.pipeline.config.typed)."""
     return lambda *overrides: typed(compose_cfg(*overrides))

@@ -11,10 +11,11 @@ import pytest
 import torch
 
 from kgad import kg
-from kgad.design import GRASP_PHASES, LIFT_PHASES, Design, GraspStrategy
+from kgad.design import Design
 from kgad.envs import GraspEnv
 from kgad.envs.residual import ResidualAction
 from kgad.envs.scripted import ScriptedGrasp
+from kgad.facts import GRASP_PHASES, LIFT_PHASES, GraspStrategy
 from kgad.kg.graph import DEFAULT_PATH
 
 CUBE_DESIGN = Design(length=0.06, force=80.0, friction=0.7, stroke=0.10)
@@ -179,7 +180,9 @@ def test_a_residual_scale_outside_0_1_is_refused(scale):
 
 
 def test_the_switch_puts_the_base_controller_in_both_the_training_and_the_evaluation_env(typed_cfg):
-    from kgad.cell import EVAL, TRAIN, make_env_factory, resolve_cell, tags_of
+    from kgad.pipeline.envs import EVAL, TRAIN, make_env_factory
+    from kgad.pipeline.identity import tags_of
+    from kgad.pipeline.resolve import resolve_cell
 
     for on in (True, False):
         cfg = typed_cfg("task=cube", "sim.arm=floating", f"kg_prior.action_prior={str(on).lower()}")

@@ -10,9 +10,9 @@ import mlflow
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad.archive import ARCHIVED_ID, export_runs, import_runs, main, read_bundle, write_bundle
-from kgad.tables import markdown, rows
-from kgad.tracking import RUN
+from kgad.reports.tables import markdown, rows
+from kgad.tracking.archive import ARCHIVED_ID, export_runs, import_runs, main, read_bundle, write_bundle
+from kgad.tracking.contract import RUN
 
 
 def cell(client: MlflowClient, exp: str, parent: str, seed: int, status: str = "FINISHED") -> str:

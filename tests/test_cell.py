@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad.tracking import RUN
+from kgad.tracking.contract import RUN
 
 #: multiruns that use the machine's cores: `make test` runs them alone, after the rest
 pytestmark = [pytest.mark.slow, pytest.mark.serial]
@@ -112,14 +112,14 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path, compose_cfg):
     assert {r.data.metrics["train/frames"] for r in sweep} == {256.0}
     best = max(sweep, key=lambda r: r.data.metrics["eval/avg_reward"])
     update = subprocess.run(
-        [sys.executable, "-m", "kgad.kg", "update", "--from-mlflow", "test",
+        [sys.executable, "-m", "kgad.reports.writeback", "--from-mlflow", "test",
          "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", "--graph", str(graph)],
         capture_output=True, text=True, timeout=300,
     )
     # smoke cells are no evidence at the default threshold (the paper's budget) ...
     assert update.returncode == 1 and "trained 256..256 frames, fewer than the 40960 required" in update.stderr
     update = subprocess.run(  # ... but are when the threshold is lowered to them
-        [sys.executable, "-m", "kgad.kg", "update", "--from-mlflow", "test", "--min-frames", "256",
+        [sys.executable, "-m", "kgad.reports.writeback", "--from-mlflow", "test", "--min-frames", "256",
          "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", "--graph", str(graph)],
         capture_output=True, text=True, timeout=300,
     )
@@ -137,9 +137,10 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path, compose_cfg):
     assert design["design"]["force"] == pytest.approx(added["optimal_value"])
     # an ablation turns experience off: the cell resolves what the sweep's cells resolved (the
     # resolution alone, in this process: the cell above already ran the loop end to end)
-    from kgad.cell import resolve_cell, tags_of
-    from kgad.config import typed
     from kgad.kg import load_graph, recommendation
+    from kgad.pipeline.config import typed
+    from kgad.pipeline.identity import tags_of
+    from kgad.pipeline.resolve import resolve_cell
 
     cfg = typed(compose_cfg("task=gear", "parameter=length", f"kg_prior.graph={graph}", "kg_prior.experience=false"))
     assert tags_of(cfg)["experience"] is False

@@ -6,7 +6,7 @@ import pytest
 from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ValidationError
 
-from kgad.config import CONF_DIR, MECHANISMS, ConfigError, typed
+from kgad.pipeline.config import CONF_DIR, MECHANISMS, ConfigError, typed
 
 GROUPS = ["task", "algo", "parameter", "design", "kg_prior", "budget", "tracking"]
 
@@ -84,7 +84,7 @@ def test_a_bad_learning_curve_setting_is_refused_naming_the_key(compose_cfg, ove
 
 
 def test_curve_points_fall_on_every_n_frames_before_the_end(compose_cfg, monkeypatch):
-    import kgad.cell as cell
+    import kgad.pipeline.cell as cell
     from kgad.algos import EvalResult, TrainResult
 
     calls = []
@@ -100,12 +100,12 @@ def test_curve_points_fall_on_every_n_frames_before_the_end(compose_cfg, monkeyp
 
 
 def test_importing_the_config_schemas_does_not_import_the_physics_engine_or_torch():
-    """kgad.config types every config group, the env's reward and task values included, without
+    """kgad.pipeline.config types every config group, the env's reward and task values included, without
     pybullet or torch (a sweep's launcher, the config tests and the tables import it cheaply)."""
     import subprocess
     import sys
 
-    code = "import sys, kgad.config; print(sorted({'pybullet', 'torch'} & set(sys.modules)))"
+    code = "import sys, kgad.pipeline.config; print(sorted({'pybullet', 'torch'} & set(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 
@@ -119,7 +119,7 @@ def test_an_experiment_file_overrides_the_root_configs_own_keys(tmp_path):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from kgad.config import register_configs
+    from kgad.pipeline.config import register_configs
 
     conf = tmp_path / "conf"
     shutil.copytree(CONF_DIR, conf)

@@ -13,7 +13,7 @@ import pytest
 from kgad import kg
 from kgad.envs import GraspEnv
 from kgad.mechanics import G, closing_time, tip_deflection
-from kgad.probe import probe
+from kgad.tools.probe import probe
 
 GRAPH = kg.load_graph()
 SPECS = {task: kg.object_spec(GRAPH, task) for task in ("egg", "cube", "gear")}
@@ -108,7 +108,7 @@ def test_a_larger_stroke_costs_closing_time():
 
 
 def test_probe_refuses_a_non_finite_design_value_naming_the_key():
-    out = subprocess.run([sys.executable, "-m", "kgad.probe", "task=cube", "design.length=nan"],
+    out = subprocess.run([sys.executable, "-m", "kgad.tools.probe", "task=cube", "design.length=nan"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
     assert "design.length" in out.stderr and "finite" in out.stderr
@@ -116,7 +116,7 @@ def test_probe_refuses_a_non_finite_design_value_naming_the_key():
 
 
 def test_probe_json_has_the_design_measures_and_only_finite_numbers():
-    out = subprocess.run([sys.executable, "-m", "kgad.probe", "task=gear", "sim.arm=floating"],
+    out = subprocess.run([sys.executable, "-m", "kgad.tools.probe", "task=gear", "sim.arm=floating"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout.strip().splitlines()[-1])

@@ -9,10 +9,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from kgad import kg
-from kgad.design import Bound, Design, ObjectSpec
+from kgad.design import Bound, Design
 from kgad.envs import ENV_IDS, GraspEnv, RewardConfig
 from kgad.envs.reward import TERM_NAMES, constraint_penalty, design_cost, geometric_feasibility
 from kgad.envs.task import TaskThresholds
+from kgad.facts import ObjectSpec
 from kgad.mechanics import tip_deflection
 
 ARMS = ("kuka", "floating")
@@ -357,8 +358,9 @@ def test_kg_prior_on_and_off_evaluate_the_same_design_in_the_same_env():
     reward (the graph shapes only the training reward, tests/test_yardstick.py)."""
     from hydra import compose, initialize_config_dir
 
-    from kgad.cell import make_env_factory, resolve_cell
-    from kgad.config import CONF_DIR, register_configs, typed
+    from kgad.pipeline.config import CONF_DIR, register_configs, typed
+    from kgad.pipeline.envs import make_env_factory
+    from kgad.pipeline.resolve import resolve_cell
 
     register_configs()
     envs = {}

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from kgad import kg
-from kgad.design import ContactModel, Design, ObjectSpec
+from kgad.design import Design
 from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.scripted import ScriptedGrasp
 from kgad.envs.success import SuccessConfig
+from kgad.facts import ContactModel, ObjectSpec
 from kgad.mechanics import G, hertz_peak_pressure
 
 ARMS = ("kuka", "floating")

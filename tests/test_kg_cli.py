@@ -33,8 +33,8 @@ def _edit(folder: Path, old: str, new: str) -> None:
     path.write_text(text.replace(old, new, 1))
 
 
-def run_cli(capsys, *argv: str) -> tuple[int, dict | None, str]:
-    code = main(list(argv))
+def run_cli(capsys, *argv: str, cli=main) -> tuple[int, dict | None, str]:
+    code = cli(list(argv))
     out, err = capsys.readouterr()
     lines = [line for line in out.splitlines() if line.strip()]
     return code, (json.loads(lines[-1]) if lines else None), err
@@ -250,6 +250,8 @@ def test_write_is_atomic_when_the_result_is_invalid(graph_dir, monkeypatch):
 def test_update_from_mlflow(graph_dir, tmp_path, capsys):
     from mlflow.tracking import MlflowClient
 
+    from kgad.reports.writeback import main as writeback
+
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     client = MlflowClient(tracking_uri=uri)
     exp_id = client.create_experiment("sweep")
@@ -268,16 +270,16 @@ def test_update_from_mlflow(graph_dir, tmp_path, capsys):
     failed = client.create_run(exp_id)  # a crashed cell is not evidence
     client.set_terminated(failed.info.run_id, "FAILED")
 
-    code, report, _ = run_cli(capsys, "update", "--from-mlflow", "sweep", "--tracking-uri", uri, "--graph", str(graph_dir))
+    code, report, _ = run_cli(capsys, "--from-mlflow", "sweep", "--tracking-uri", uri, "--graph", str(graph_dir), cli=writeback)
     assert code == 0 and report is not None and report["runs_read"] == 5 and report["refused"] == []
     (added,) = report["added"]
     assert added["optimal_value"] == 0.07 and added["reward_mean"] == 4.0 and added["reward_std"] == 1.0
     assert sorted(added["runs"]) == sorted([ids[(0.07, 0)], ids[(0.07, 1)]])
-    code, report, _ = run_cli(capsys, "update", "--from-mlflow", "sweep", "--tracking-uri", uri, "--graph", str(graph_dir))
+    code, report, _ = run_cli(capsys, "--from-mlflow", "sweep", "--tracking-uri", uri, "--graph", str(graph_dir), cli=writeback)
     assert code == 0 and report["added"] == [] and len(report["unchanged"]) == 1
     code, report, _ = run_cli(capsys, "recommend", "task=egg", "--graph", str(graph_dir))
     assert report["design"]["length"] == pytest.approx(0.07) and report["sources"]["length"].startswith("experience")
-    code, _, err = run_cli(capsys, "update", "--from-mlflow", "nope", "--tracking-uri", uri, "--graph", str(graph_dir))
+    code, _, err = run_cli(capsys, "--from-mlflow", "nope", "--tracking-uri", uri, "--graph", str(graph_dir), cli=writeback)
     assert code == 1 and "no MLflow experiment 'nope'" in err and "sweep" in err
 
 

@@ -14,11 +14,11 @@ from rdflib.compare import isomorphic
 
 from kgad.kg import load_graph
 from kgad.kg.cypher import SKOLEM_PREFIX, cypher_string, deskolemize, to_cypher, to_neosemantics_turtle
+from kgad.kg.diagram import HIGHLIGHT_COLOR, KIND_COLORS, experience_nodes
 from kgad.kg.draw import render_html, render_png
 from kgad.kg.graph import KGAD, curie
 from kgad.kg.identifiers import blank_node_ids
 from kgad.kg.networkx_view import to_networkx, triple_count
-from kgad.kg.scene import HIGHLIGHT_COLOR, KIND_COLORS, experience_nodes
 
 #: A small stand-alone graph with the shapes the shipped one has: classes, declared properties,
 #: instances, blank-node rule inputs, typed and tagged literals.

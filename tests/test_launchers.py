@@ -11,7 +11,7 @@ import sys
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad.tracking import RUN
+from kgad.tracking.contract import RUN
 
 #: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
 pytestmark = pytest.mark.serial
@@ -59,7 +59,7 @@ def test_the_slurm_launcher_composes_with_a_core_per_collector_process(compose_c
 def test_the_default_sweep_launcher_runs_as_many_cells_as_the_cores_hold(compose_cfg, monkeypatch):
     from hydra import compose
 
-    from kgad.config import parallel_cells
+    from kgad.pipeline.config import parallel_cells
 
     monkeypatch.setattr("os.sched_getaffinity", lambda pid: set(range(8)))
     assert (parallel_cells(1), parallel_cells(2), parallel_cells(3), parallel_cells(16)) == (8, 4, 2, 1)

@@ -10,8 +10,9 @@ from torchrl.data import Bounded
 from kgad.algos import train
 from kgad.algos.evaluation import evaluate
 from kgad.algos.ppo import build_actor
-from kgad.cell import EVAL, TRAIN, make_env_factory, resolve_cell
 from kgad.envs.grasp import ACTION_DIM
+from kgad.pipeline.envs import EVAL, TRAIN, make_env_factory
+from kgad.pipeline.resolve import resolve_cell
 
 
 @pytest.mark.slow

@@ -60,8 +60,9 @@ def test_follow_view_targets_midpoint_and_takes_overrides():
 
 
 def _make_env() -> Any:
-    from kgad.design import Design, ObjectSpec
+    from kgad.design import Design
     from kgad.envs import GraspEnv
+    from kgad.facts import ObjectSpec
 
     spec = ObjectSpec("Cube", "box", (0.08, 0.08, 0.08), 1.5)
     design = Design(length=0.06, force=80.0, friction=0.5, stroke=0.10)

@@ -6,7 +6,7 @@ import shutil
 
 from kgad import kg
 from kgad.kg.graph import DEFAULT_PATH
-from kgad.probe import probe
+from kgad.tools.probe import probe
 
 BLOCK_TTL = """
 @prefix kgad: <https://kgad.dev/ontology#> .

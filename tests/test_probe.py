@@ -11,7 +11,7 @@ import pytest
 
 from kgad import kg
 from kgad.mechanics import G
-from kgad.probe import probe
+from kgad.tools.probe import probe
 
 
 def lifts(task: str, force: float, friction: float, *extra: str) -> bool:
@@ -62,7 +62,7 @@ def test_probe_reports_a_strong_grasp_as_a_success_and_an_infeasible_design_as_s
 
 def test_cli_prints_one_json_object_as_the_last_stdout_line():
     proc = subprocess.run(
-        [sys.executable, "-m", "kgad.probe", "task=cube", "design.force=30", "design.friction=0.5", "seed=3"],
+        [sys.executable, "-m", "kgad.tools.probe", "task=cube", "design.force=30", "design.friction=0.5", "seed=3"],
         capture_output=True, text=True, timeout=120,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -78,7 +78,7 @@ def test_cli_prints_one_json_object_as_the_last_stdout_line():
 
 def test_cli_refuses_a_bad_value_with_a_clear_message():
     proc = subprocess.run(
-        [sys.executable, "-m", "kgad.probe", "design.force=abc"], capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "kgad.tools.probe", "design.force=abc"], capture_output=True, text=True, timeout=120
     )
     assert proc.returncode == 2
     assert "abc" in proc.stderr and "force" in proc.stderr and proc.stdout == ""

@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from kgad.config import ConfigError, typed
-from kgad.resolve import DesignError
+from kgad.pipeline.config import ConfigError, typed
+from kgad.pipeline.resolve import DesignError
 
 
 @pytest.mark.parametrize(("override", "message"), [
@@ -48,7 +48,7 @@ def test_a_tracking_store_that_is_not_sqlite_is_refused(compose_cfg, tmp_path):
 
 
 def test_a_value_below_its_range_names_the_config_key_and_the_range(typed_cfg):
-    from kgad.cell import resolve_cell
+    from kgad.pipeline.resolve import resolve_cell
 
     with pytest.raises(DesignError, match=r"parameter.value \(design.length\): length=-1 m is below the feasible "
                                           r"range \[0.031, 0.2\] m: bounded below by geometric feasibility"):
@@ -57,7 +57,7 @@ def test_a_value_below_its_range_names_the_config_key_and_the_range(typed_cfg):
 
 def test_a_pinned_value_above_its_range_is_blamed_not_the_parameter_it_squeezes(typed_cfg):
     """design.force=1e9 leaves no feasible finger length (the beam law); the cause is the force."""
-    from kgad.cell import resolve_cell
+    from kgad.pipeline.resolve import resolve_cell
 
     with pytest.raises(DesignError, match=r"design.force: force=1e\+09 N is above the feasible range \[54.9, 100\]"):
         resolve_cell(typed_cfg("task=cube", "design.force=1e9"))
@@ -99,10 +99,10 @@ def test_the_graph_cli_refuses_what_would_blame_the_graph_or_reach_outside_it(ca
 
 
 def test_update_from_a_store_that_does_not_exist_is_refused_and_creates_nothing(capsys, tmp_path):
-    from kgad.kg.cli import main
+    from kgad.reports.writeback import main
 
     typo = tmp_path / "mlfow.db"
-    assert main(["update", "--from-mlflow", "sweep", "--tracking-uri", f"sqlite:///{typo}"]) == 2
+    assert main(["--from-mlflow", "sweep", "--tracking-uri", f"sqlite:///{typo}"]) == 2
     err = capsys.readouterr().err
     assert f"--tracking-uri='sqlite:///{typo}' is not allowed: {typo} does not exist" in err
     assert not typo.exists()

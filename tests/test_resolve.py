@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from kgad import kg
-from kgad.resolve import DesignError, bin_centre, resolve_design
+from kgad.pipeline.resolve import DesignError, bin_centre, resolve_design
 
 GENERIC = {
     "length": {"lower": 0.03, "upper": 0.20, "default": 0.10},

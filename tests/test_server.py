@@ -1,4 +1,4 @@
-"""The tracking server for several machines: MLflow over PostgreSQL (kgad.server). Writers that
+"""The tracking server for several machines: MLflow over PostgreSQL (kgad.tracking.server). Writers that
 start together and a 2-worker sweep record every run and every artifact on it.
 
 The slow tests need PostgreSQL's server programs (Debian: ``apt-get install postgresql``); they
@@ -21,8 +21,8 @@ import pytest
 from mlflow.tracking import MlflowClient
 from test_sweeps import WRITER
 
-from kgad.server import Server, ServerError, mlflow_command, pg_bindir, running
-from kgad.tracking import RUN
+from kgad.tracking.contract import RUN
+from kgad.tracking.server import Server, ServerError, mlflow_command, pg_bindir, running
 
 #: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
 pytestmark = pytest.mark.serial

@@ -7,7 +7,8 @@ import math
 import pytest
 
 from kgad import kg
-from kgad.design import Design, ObjectSpec
+from kgad.design import Design
+from kgad.facts import ObjectSpec
 from kgad.sim import frames
 from kgad.sim.bullet import ARMS, SceneObject, Sim, add_table, gripper_geometry, make_robot
 from kgad.sim.objects import (

@@ -16,7 +16,8 @@ import psutil
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad.tracking import RUN, store_lock
+from kgad.tracking.contract import RUN
+from kgad.tracking.store import store_lock
 
 #: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
 pytestmark = pytest.mark.serial

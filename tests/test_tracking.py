@@ -5,22 +5,24 @@ from __future__ import annotations
 import pytest
 from mlflow.tracking import MlflowClient
 
-from kgad import tracking
+from kgad.pipeline import identity
+from kgad.tracking import store
+from kgad.tracking.contract import RUN
 
 
 def test_flatten_dots_nested_keys_and_keeps_lists_readable():
-    flat = tracking.flatten({"a": {"b": 1, "c": {"d": None}}, "e": [1, 2]})
+    flat = store.flatten({"a": {"b": 1, "c": {"d": None}}, "e": [1, 2]})
     assert flat == {"a.b": "1", "a.c.d": "None", "e": "[1, 2]"}
 
 
 def test_config_hash_is_stable_and_sensitive():
-    assert tracking.config_hash("x: 1\n") == tracking.config_hash("x: 1\n")
-    assert tracking.config_hash("x: 1\n") != tracking.config_hash("x: 2\n")
+    assert identity.config_hash("x: 1\n") == identity.config_hash("x: 1\n")
+    assert identity.config_hash("x: 1\n") != identity.config_hash("x: 2\n")
 
 
 def test_a_run_that_raises_ends_failed_with_the_error(tmp_path):
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    with pytest.raises(RuntimeError, match="boom"), tracking.cell_run(uri, "exp", "cell") as run:
+    with pytest.raises(RuntimeError, match="boom"), store.cell_run(uri, "exp", "cell") as run:
         run.log_metrics({"m": 1.0})
         run_id = run.run_id
         raise RuntimeError("boom")
@@ -32,7 +34,7 @@ def test_a_run_that_raises_ends_failed_with_the_error(tmp_path):
 
 def test_a_run_that_succeeds_ends_finished_with_a_batched_series(tmp_path):
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    with tracking.cell_run(uri, "exp", "cell") as run:
+    with store.cell_run(uri, "exp", "cell") as run:
         run.log_series(("curve", float(i), i) for i in range(1500))  # more than one MLflow batch
         run_id = run.run_id
     client = MlflowClient(uri)
@@ -45,7 +47,7 @@ def test_the_run_contract_names_the_metrics_the_evaluation_logs():
     from kgad.algos.evaluation import EvalResult
 
     logged = EvalResult(avg_reward=1.0, std_reward=0.0, success_rate=1.0, lift_rate=1.0).metrics()
-    assert {tracking.RUN.objective, tracking.RUN.success_rate} <= set(logged)
+    assert {RUN.objective, RUN.success_rate} <= set(logged)
     # every name of the contract is its own: no two fields share a tag, metric or file name
-    names = list(vars(tracking.RUN).values())
+    names = list(vars(RUN).values())
     assert len(names) == len(set(names))

@@ -10,9 +10,10 @@ from hydra.core.global_hydra import GlobalHydra
 from tensordict import TensorDict
 
 from kgad.algos import evaluate
-from kgad.cell import EVAL, TRAIN, grasp_env_factory, grasp_strategy_of, resolve_cell, reward_setup
-from kgad.config import CONF_DIR, register_configs, typed
 from kgad.envs.scripted import ScriptedGrasp
+from kgad.pipeline.config import CONF_DIR, register_configs, typed
+from kgad.pipeline.envs import EVAL, TRAIN, grasp_env_factory, grasp_strategy_of, reward_setup
+from kgad.pipeline.resolve import resolve_cell
 
 PINNED = ["design.length=0.06", "design.force=80", "design.friction=0.7", "design.stroke=0.1"]
 GEAR = ["design.length=0.04", "design.force=10", "design.friction=0.6", "design.stroke=0.06"]
@@ -74,10 +75,10 @@ def test_the_evaluation_reward_splits_into_task_design_and_action():
 def test_a_graph_profile_may_not_change_the_tasks_events():
     """The training reward may take the graph's weights and design-check facts, never an event
     threshold: that would change the task the policy is trained on, not its reward."""
-    from kgad.cell import graph_reward
     from kgad.envs import RewardConfig
     from kgad.envs.task import TaskThresholds
     from kgad.kg import GraphError
+    from kgad.pipeline.envs import graph_reward
 
     reward, th = graph_reward(RewardConfig(), TaskThresholds(), {"alignment_bonus": 2.0, "safety_distance": 0.01})
     assert reward.alignment_bonus == 2.0 and th.safety_distance == 0.01

@@ -5,7 +5,7 @@
 # baseline of the arm without knowledge. The setting is not typed here: it is read from the
 # search's runs and passed as overrides (the cells log it as their algo.* parameters):
 # Run: make ppo-baseline
-#   (= python -m kgad.run experiment=ppo_baseline $(python -m kgad.tables --experiment ppo_search --best))
+#   (= python -m kgad.run experiment=ppo_baseline $(python -m kgad.reports.tables --experiment ppo_search --best))
 defaults:
   - override /task: cube
   - override /algo: ppo

@@ -37,7 +37,7 @@ from torchrl.data import Composite, Unbounded
 from torchrl.envs import EnvBase, GymWrapper, RewardSum, TransformedEnv
 from torchrl.envs.gym_like import BaseInfoDictReader
 
-from kgad.config import check_workers
+from kgad.algos.hyperparams import check_workers
 
 #: The training env's info keys read into the collected data: cumulative physics seconds, success.
 PHYSICS_KEY, SUCCESS_KEY = "physics_time", "success"

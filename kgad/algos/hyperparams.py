@@ -1,5 +1,5 @@
 """The learners' hyperparameters: one dataclass per learner family, the schemas of ``conf/algo/``
-(registered by :mod:`kgad.config`). Pure Python: importing this imports neither torch nor pybullet.
+(registered by :mod:`kgad.pipeline.config`). Pure Python: importing this imports neither torch nor pybullet.
 Every field is documented where it is declared."""
 
 from __future__ import annotations
@@ -67,3 +67,12 @@ class OffPolicyConfig:
     #: MLP widths of actor and critics (PPO's, so the learners compare on one network size).
     hidden_sizes: list[int] = field(default_factory=lambda: [64, 64])
     torch_threads: int = 1  #: intra-op torch threads while training (kgad.algos.runtime.torch_threads).
+
+
+def check_workers(frames_per_batch: int, workers: int) -> None:
+    """Refuse a collection that cannot split a batch evenly among its worker processes."""
+    if workers < 1:
+        raise ValueError(f"budget.train_workers={workers!r} is not allowed: it must be an integer >= 1")
+    if frames_per_batch % workers:
+        raise ValueError(f"budget.frames_per_batch={frames_per_batch!r} is not allowed: it must be a multiple of "
+                         f"budget.train_workers={workers} (each collects an equal share)")

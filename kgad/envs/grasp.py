@@ -79,7 +79,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from kgad.design import Bound, Design, GripperFacts, ObjectSpec
+from kgad.design import Bound, Design
 from kgad.envs.reward import (
     RewardConfig,
     constraint_penalty,
@@ -92,6 +92,7 @@ from kgad.envs.reward import (
 )
 from kgad.envs.success import SuccessConfig
 from kgad.envs.task import Events, GraspTask, TaskThresholds
+from kgad.facts import GripperFacts, ObjectSpec
 from kgad.sim import frames
 from kgad.sim.bullet import Sim, make_robot
 from kgad.sim.objects import wrap_angle

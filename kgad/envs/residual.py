@@ -23,8 +23,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from kgad.design import GraspStrategy
 from kgad.envs.scripted import ScriptedGrasp
+from kgad.facts import GraspStrategy
 
 
 class ResidualAction(gym.Wrapper):

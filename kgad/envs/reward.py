@@ -31,8 +31,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from kgad.design import PARAMETERS, Bound, Design, GripperFacts, ObjectSpec
+from kgad.design import PARAMETERS, Bound, Design
 from kgad.envs.task import TaskThresholds
+from kgad.facts import GripperFacts, ObjectSpec
 from kgad.mechanics import (
     G,
     friction_capacity,

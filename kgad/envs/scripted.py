@@ -9,7 +9,7 @@ place strategy) carry to the place target, lower, release and retreat. It uses o
 observation, the strategy's settings, constants of the environment (step sizes, lift height,
 place target, the object's jaw alignment) and the geometry of the object and the fingers, so it
 shows what the physics of a design allows independent of learning; it works with both arm modes.
-It is the scripted probe (:mod:`kgad.probe`) and the base controller that a policy corrects under
+It is the scripted probe (:mod:`kgad.tools.probe`) and the base controller that a policy corrects under
 the ``action_prior`` mechanism (:mod:`kgad.envs.residual`).
 
 The grasp height is the strategy's (:func:`grasp_tip_height`), as an engineer would pick it: the
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kgad.design import GRASP_PHASES, GraspStrategy
+from kgad.facts import GRASP_PHASES, GraspStrategy
 from kgad.sim.objects import yaw_error
 from kgad.sim.scene import TABLE_TOP
 

@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kgad.design import ObjectSpec
 from kgad.envs.success import SuccessConfig
+from kgad.facts import ObjectSpec
 from kgad.mechanics import hertz_peak_pressure
 from kgad.sim import frames
 from kgad.sim.objects import jaw_alignment, yaw_error

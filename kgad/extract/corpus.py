@@ -398,7 +398,7 @@ def build(root: Path = CORPORA) -> dict[str, dict[str, dict[str, int]]]:
     (root / "counts.json").write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
     readme = root / "README.md"
     if readme.is_file():
-        from kgad.tables import write_between
+        from kgad.reports.readme import write_between
 
         write_between(readme, COUNTS_BEGIN, COUNTS_END, counts_markdown(table), "kgad.extract corpus")
     return table

@@ -85,6 +85,6 @@ def markdown(result: dict[str, Any], ner_data: Path, re_data: Path) -> str:
 
 def write_readme(result: dict[str, Any], readme: Path, ner_data: Path, re_data: Path) -> None:
     """Rewrite the README between the extraction table's markers."""
-    from kgad.tables import write_between
+    from kgad.reports.readme import write_between
 
     write_between(readme, BEGIN, END, markdown(result, ner_data, re_data), "kgad.extract")

@@ -1,4 +1,4 @@
-"""``python -m kgad.kg COMMAND ...``: ask the knowledge graph, validate it, draw it, update it.
+"""``python -m kgad.kg COMMAND ...``: ask the knowledge graph, validate it, draw it, export it.
 
 Commands (each takes ``--graph PATH``, a Turtle file or a folder of them; default: the shipped
 graph). Where the answer is data, the last line of stdout is one JSON object; logs go to stderr.
@@ -12,10 +12,8 @@ graph). Where the answer is data, the last line of stdout is one JSON object; lo
   validate                 SHACL validation; exit 1 with the violations listed if it fails
   show [--out DIR]         the graph as a PNG and an interactive HTML page (experience highlighted)
   export [--format cypher|neosemantics] [--out FILE]   for Neo4j users
-  update --from-mlflow EXPERIMENT [--tracking-uri URI] [--min-frames N] [--min-values K]
-                           write the optima of the experiment's sound sweeps back: only FINISHED
-                           runs that trained >= N frames count, and a sweep needs >= K values
-                           of them (defaults 40960 and 3); what is left out is listed with why
+
+Writing an experiment's optima back into the graph reads MLflow runs: ``python -m kgad.reports.writeback``.
 
 Exit status: 0 done, 1 the graph is malformed or the question has no answer, 2 a bad command line.
 """
@@ -30,12 +28,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from kgad.config import ConfigError, check_tracking_uri
 from kgad.console import stdout_to_stderr
 from kgad.design import PARAMETERS
-
-#: Default tracking store of `update` (the project's, as in conf/tracking).
-DEFAULT_TRACKING_URI = "sqlite:///mlflow.db"
 
 
 class UsageError(ValueError):
@@ -181,8 +175,8 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_show(args: argparse.Namespace) -> dict[str, Any]:
     from kgad import kg
+    from kgad.kg.diagram import experience_nodes
     from kgad.kg.draw import render_html, render_png
-    from kgad.kg.scene import experience_nodes
 
     graph = kg.load_graph(args.graph)
     out = Path(args.out)
@@ -203,37 +197,6 @@ def cmd_export(args: argparse.Namespace) -> dict[str, Any]:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")
     return {"format": args.format, "file": str(path), "bytes": len(text.encode()), "triples": len(graph)}
-
-
-def cmd_update(args: argparse.Namespace) -> dict[str, Any]:
-    from kgad.kg import experience
-
-    args.min_frames = experience.MIN_FRAMES if args.min_frames is None else args.min_frames
-    args.min_values = experience.MIN_VALUES if args.min_values is None else args.min_values
-    if args.min_frames < 1 or args.min_values < 2:
-        raise UsageError(f"--min-frames {args.min_frames} / --min-values {args.min_values}: allowed are >= 1 / >= 2")
-    try:
-        check_tracking_uri(args.tracking_uri, key="--tracking-uri", create=False)
-    except ConfigError as err:
-        raise UsageError(str(err)) from None
-    records = experience.runs_from_mlflow(args.tracking_uri, args.from_mlflow)
-    optima, refused = experience.optima(records, args.from_mlflow, min_frames=args.min_frames,
-                                        min_values=args.min_values)
-    for r in refused:
-        print(f"refused {r.task} {r.parameter} ({r.algorithm}): {r.reason}", file=sys.stderr)
-    if not optima:
-        why = "; ".join(f"{r.task} {r.parameter} ({r.algorithm}): {r.reason}" for r in refused)
-        raise LookupError(
-            f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri} holds no sound sweep to write back: "
-            + (why or f"no FINISHED run with {experience.OBJECTIVE} and the cell tags "
-               "(task, parameter, algo, kg_prior, seed, value)")
-        )
-    result = experience.write_experience(
-        optima, args.graph, source=f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri}"
-    )
-    for exp in result.added:
-        print(f"added {exp.iri()}: {exp.parameter}={exp.optimal_value:.6g} for {exp.task}", file=sys.stderr)
-    return {"runs_read": len(records), "refused": [r.as_dict() for r in refused], **result.as_dict()}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -259,13 +222,6 @@ def parser() -> argparse.ArgumentParser:
     p = command("export", cmd_export, "export for Neo4j")
     p.add_argument("--format", choices=("cypher", "neosemantics"), default="cypher")
     p.add_argument("--out", default=None)
-    p = command("update", cmd_update, "write an experiment's optima back")
-    p.add_argument("--from-mlflow", required=True, metavar="EXPERIMENT")
-    p.add_argument("--tracking-uri", default=DEFAULT_TRACKING_URI)
-    p.add_argument("--min-frames", type=int, default=None,
-                   help="least frames a run must have trained to count (default: the paper budget's 40960)")
-    p.add_argument("--min-values", type=int, default=None,
-                   help="least distinct swept values a sweep must compare (default 3)")
     return top
 
 

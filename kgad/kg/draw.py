@@ -1,9 +1,9 @@
 """Drawings of the knowledge graph: a PNG (matplotlib) and a fully offline, interactive HTML page
 (vis-network from the pyvis package), in the style of a knowledge-graph figure.
 
-Both draw the :class:`kgad.kg.scene.Drawing` of the graph: nodes coloured by kind, the
+Both draw the :class:`kgad.kg.diagram.Drawing` of the graph: nodes coloured by kind, the
 ``highlight`` nodes (default: the ``kgad:DesignExperience`` write-back) drawn larger in
-:data:`kgad.kg.scene.HIGHLIGHT_COLOR`. Deterministic: the same graph gives the same picture.
+:data:`kgad.kg.diagram.HIGHLIGHT_COLOR`. Deterministic: the same graph gives the same picture.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any
 import rdflib
 from rdflib.term import Node
 
-from kgad.kg.scene import (
+from kgad.kg.diagram import (
     EDGE_COLOR,
     HIGHLIGHT_COLOR,
     KIND_COLORS,
@@ -56,8 +56,8 @@ def render_png(
     Nodes are coloured by kind (:data:`KIND_COLORS`: class, design parameter, rule, task object,
     material, quantity, other instance, design experience, blank node); vocabulary nodes are left out
     and, with ``collapse``, rule inputs are drawn as arcs rule -> quantity (see
-    :func:`~kgad.kg.scene.make_drawing`). Nodes in ``highlight`` (default:
-    :func:`~kgad.kg.scene.experience_nodes`; pass ``()`` for none) and their edges are drawn larger in :data:`HIGHLIGHT_COLOR`, with relation names on those edges (up to 40 of
+    :func:`~kgad.kg.diagram.make_drawing`). Nodes in ``highlight`` (default:
+    :func:`~kgad.kg.diagram.experience_nodes`; pass ``()`` for none) and their edges are drawn larger in :data:`HIGHLIGHT_COLOR`, with relation names on those edges (up to 40 of
     them; on every edge with ``edge_labels``). Parent folders are created; returns the written path.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -11,7 +11,8 @@ import rdflib
 from rdflib.term import Identifier, URIRef
 
 from kgad import mechanics
-from kgad.design import PARAMETERS, GripperFacts
+from kgad.design import PARAMETERS
+from kgad.facts import GripperFacts
 from kgad.kg.graph import KGAD, GraphError, curie, local_name, node, number, prepare, rows, where
 
 _OBJECTS = prepare("""SELECT DISTINCT ?obj WHERE { ?obj rdf:type/rdfs:subClassOf* kgad:GraspObject . }""")

@@ -49,15 +49,10 @@ from kgad.design import PARAMETERS
 from kgad.kg import store
 from kgad.kg.entities import gripper_node, object_node
 from kgad.kg.graph import KGAD, GraphError, load_graph, prepare, rows
-from kgad.tracking import RUN
 
 #: The file experience is appended to when the graph is a folder.
 EXPERIENCE_FILE = "experience.ttl"
 
-#: The metric whose mean over seeds picks the optimum.
-OBJECTIVE = RUN.objective
-#: The metric that says how many frames a run trained (a run without it trained none).
-FRAMES = RUN.frames
 #: Default least frames a run must have trained to count as evidence: the paper's budget
 #: (40,000 steps, 40,960 in batches of 1,024).
 MIN_FRAMES = 40_960
@@ -215,58 +210,6 @@ def _std(xs: Sequence[float]) -> float:
     return math.sqrt(sum((x - m) ** 2 for x in xs) / len(xs))
 
 
-# --- reading MLflow ----------------------------------------------------------------------------
-
-
-def runs_from_mlflow(tracking_uri: str, experiment: str) -> list[RunRecord]:
-    """The FINISHED runs of ``experiment`` that hold an ``eval/avg_reward``, as :class:`RunRecord`."""
-    from mlflow.tracking import MlflowClient  # heavy; only the write-back needs it
-
-    client = MlflowClient(tracking_uri=tracking_uri)
-    exp = client.get_experiment_by_name(experiment)
-    if exp is None:
-        names = sorted(e.name for e in client.search_experiments())
-        raise ValueError(f"no MLflow experiment {experiment!r} at {tracking_uri}; found: {', '.join(names) or 'none'}")
-    out: list[RunRecord] = []
-    token = None
-    while True:
-        page = client.search_runs(
-            [exp.experiment_id], filter_string="attributes.status = 'FINISHED'", max_results=1000, page_token=token
-        )
-        for run in page:
-            rec = _record(run)
-            if rec is not None:
-                out.append(rec)
-        token = page.token
-        if not token:
-            return out
-
-
-def _record(run: Any) -> RunRecord | None:
-    tags, params, metrics = run.data.tags, run.data.params, run.data.metrics
-    needed = (RUN.parameter, RUN.algo, RUN.kg_prior, RUN.seed, RUN.value)
-    if OBJECTIVE not in metrics or any(k not in tags for k in needed):
-        return None
-    try:
-        value = float(tags[RUN.value])
-    except ValueError:
-        return None
-    return RunRecord(
-        run_id=run.info.run_id,
-        task=params.get("task.object") or tags.get(RUN.task, ""),
-        parameter=tags[RUN.parameter],
-        algorithm=tags[RUN.algo],
-        kg_prior=tags[RUN.kg_prior] in ("on", "True", "true", "1"),
-        budget=tags.get(RUN.budget) or params.get("budget.name", "unknown"),
-        seed=int(tags[RUN.seed]),
-        value=value,
-        reward=float(metrics[OBJECTIVE]),
-        frames=int(metrics.get(FRAMES, 0)),
-        mechanisms=tags.get(RUN.mechanisms, "none"),
-        graph_hash=tags.get(RUN.graph_hash, ""),
-    )
-
-
 # --- writing the graph -------------------------------------------------------------------------
 
 
@@ -365,7 +308,7 @@ def write_experience(
             added.append(exp)
         if added:
             store.append_atomically(target, new, graph_path,
-                                    "# Design experience written back from experiments (python -m kgad.kg update).\n")
+                                    "# Design experience written back from experiments (python -m kgad.reports.writeback).\n")
         return WriteResult(target, added, unchanged)
 
 

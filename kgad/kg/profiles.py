@@ -9,7 +9,7 @@ import dataclasses
 import rdflib
 from rdflib.term import Identifier
 
-from kgad.design import GraspStrategy
+from kgad.facts import GraspStrategy
 from kgad.kg.graph import KGAD, GraphError, curie, node, number, prepare, rows, where
 from kgad.kg.rules import context, fact
 

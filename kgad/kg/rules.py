@@ -19,7 +19,8 @@ import rdflib
 from rdflib.term import Identifier, Literal, URIRef
 
 from kgad import mechanics
-from kgad.design import PARAMETERS, Bound, ContactModel, Design, ObjectSpec
+from kgad.design import PARAMETERS, Bound, Design
+from kgad.facts import ContactModel, ObjectSpec
 from kgad.kg.entities import best_pad_friction, gripper_node, label, object_node, pad_node, parameter_nodes
 from kgad.kg.graph import (
     KGAD,

@@ -52,7 +52,8 @@ from string import Template
 import numpy as np
 
 from kgad import mechanics
-from kgad.design import Design, GripperFacts, ObjectSpec
+from kgad.design import Design
+from kgad.facts import GripperFacts, ObjectSpec
 from kgad.mechanics import G, cantilever_stiffness, finger_stiffness
 from kgad.sim import frames
 from kgad.sim.objects import box_inertia, object_urdf, urdf_dir

@@ -28,7 +28,7 @@ from pathlib import Path
 from string import Template
 
 import kgad
-from kgad.design import ObjectSpec
+from kgad.facts import ObjectSpec
 
 #: Supported object shapes.
 SHAPES: tuple[str, ...] = ("box", "cylinder", "ellipsoid", "gear")

@@ -2,7 +2,7 @@
 #   python -m kgad.run -m seed=1,2,3 hydra/launcher=ray_local
 # Joining a running cluster instead: hydra.launcher.ray.init.address=<head>:6379 (then the cluster's
 # own settings hold). Ray's state goes to /tmp/ray (its temp folder), its token authentication
-# to a token in the sweep's folder (kgad.sweep), nothing to the home folder.
+# to a token in the sweep's folder (kgad.pipeline.sweep), nothing to the home folder.
 defaults:
   - ray
 

@@ -1,10 +1,10 @@
-"""Logged runs as a file in the repository: ``python -m kgad.archive export | import``.
+"""Logged runs as a file in the repository: ``python -m kgad.tracking.archive export | import``.
 
 A tracking store lives on one machine (``mlflow.db``) and is not committed; the runs behind the
 README's tables must outlive it. ``export`` writes an experiment's runs to a JSON-lines bundle
 (``experiments/runs/<experiment>.jsonl``, one run a line: its name, status, times, tags, params,
 every metric's full history and its small text artifacts); ``import`` recreates them in any store,
-so ``mlflow ui`` shows them and :mod:`kgad.tables` reads them as it reads runs made there.
+so ``mlflow ui`` shows them and :mod:`kgad.reports.tables` reads them as it reads runs made there.
 
 - **Nothing is duplicated.** An imported run carries its original id (tag :data:`ARCHIVED_ID`);
   a run whose id, or original id, is already in the target experiment is skipped, so importing
@@ -28,7 +28,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from kgad.tracking import RUN, open_experiment, sqlite_path
+from kgad.tracking.contract import RUN
+from kgad.tracking.store import open_experiment, sqlite_path
+from kgad.tracking.uri import DEFAULT_URI
 
 if TYPE_CHECKING:
     from mlflow.tracking import MlflowClient
@@ -59,11 +61,11 @@ def export_runs(uri: str, experiment: str, running: bool = False) -> list[dict[s
 
     store = sqlite_path(uri)
     if store is not None and not store.is_file():
-        raise SystemExit(f"kgad.archive: --tracking-uri {uri} names no SQLite file (nothing to export)")
+        raise SystemExit(f"kgad.tracking.archive: --tracking-uri {uri} names no SQLite file (nothing to export)")
     client = MlflowClient(tracking_uri=uri)
     found = client.get_experiment_by_name(experiment)
     if found is None:
-        raise SystemExit(f"kgad.archive: no experiment {experiment!r} in {uri}")
+        raise SystemExit(f"kgad.tracking.archive: no experiment {experiment!r} in {uri}")
     runs = client.search_runs([found.experiment_id], max_results=50_000, order_by=["attributes.start_time ASC"])
     original = {r.info.run_id: r.data.tags.get(ARCHIVED_ID, r.info.run_id) for r in runs}
     records = []
@@ -119,10 +121,10 @@ def read_bundle(path: Path) -> list[dict[str, Any]]:
         try:
             record = json.loads(line)
         except json.JSONDecodeError as err:
-            raise SystemExit(f"kgad.archive: {path}:{number} is not JSON ({err})") from None
+            raise SystemExit(f"kgad.tracking.archive: {path}:{number} is not JSON ({err})") from None
         missing = [k for k in ("run_id", "status", "tags", "params", "metrics") if k not in record]
         if missing:
-            raise SystemExit(f"kgad.archive: {path}:{number} is no run record (missing {', '.join(missing)})")
+            raise SystemExit(f"kgad.tracking.archive: {path}:{number} is no run record (missing {', '.join(missing)})")
         records.append(record)
     return records
 
@@ -172,17 +174,17 @@ def import_runs(records: list[dict[str, Any]], uri: str, experiment: str) -> dic
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m kgad.archive", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m kgad.tracking.archive", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     exp = sub.add_parser("export", help="write an experiment's runs to a bundle")
-    exp.add_argument("--tracking-uri", default="sqlite:///mlflow.db")
+    exp.add_argument("--tracking-uri", default=DEFAULT_URI)
     exp.add_argument("--experiment", required=True)
     exp.add_argument("--out", type=Path, help="the bundle (default experiments/runs/<experiment>.jsonl)")
     exp.add_argument("--missing-ok", action="store_true", help="an experiment not in the store writes nothing (exit 0)")
     exp.add_argument("--include-running", action="store_true", help="also the runs still RUNNING (left out by default)")
     imp = sub.add_parser("import", help="recreate a bundle's runs in a store (those already there are skipped)")
     imp.add_argument("bundle", type=Path, nargs="+")
-    imp.add_argument("--tracking-uri", default="sqlite:///mlflow.db")
+    imp.add_argument("--tracking-uri", default=DEFAULT_URI)
     imp.add_argument("--experiment", help="the experiment to import into (default: the bundle's file name)")
     args = parser.parse_args(argv)
 
@@ -190,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             records = export_runs(args.tracking_uri, args.experiment, running=args.include_running)
         except SystemExit as err:
-            if not (args.missing_ok and str(err).startswith("kgad.archive: no experiment")):
+            if not (args.missing_ok and str(err).startswith("kgad.tracking.archive: no experiment")):
                 raise
             print(f"{err} (nothing written)", file=sys.stderr)
             print(json.dumps({"bundle": None, "runs": 0}))
@@ -204,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     missing = [str(b) for b in args.bundle if not b.is_file()]
     if missing:
-        raise SystemExit(f"kgad.archive: no bundle file {', '.join(missing)}")
+        raise SystemExit(f"kgad.tracking.archive: no bundle file {', '.join(missing)}")
     result = {}
     for bundle in args.bundle:
         experiment = args.experiment or bundle.stem

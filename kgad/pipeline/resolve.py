@@ -12,11 +12,17 @@ Every value is checked against its feasible range; a refused value names the ran
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from kgad import kg
-from kgad.design import PARAMETERS, Bound, Design, GripperFacts, ObjectSpec
+from kgad.design import PARAMETERS, Bound, Design
+from kgad.facts import GripperFacts, ObjectSpec
+
+if TYPE_CHECKING:
+    from kgad.pipeline.config import Config
 
 
 class DesignError(ValueError):
@@ -200,3 +206,23 @@ def _check(bound: Bound, value: float, key: str = "") -> None:
         bound.check(value)
     except ValueError as err:
         raise DesignError(f"{key}: {err}" if key else str(err)) from None
+
+
+def resolve_cell(cfg: Config, strict: bool = True) -> Resolution:
+    """The design of the cell ``cfg`` describes (see :func:`resolve_design`)."""
+    return resolve_design(
+        task=cfg.task.object,
+        swept=cfg.parameter.name,
+        n_bins=cfg.parameter.n_bins,
+        bin=cfg.parameter.bin,
+        value=cfg.parameter.value,
+        pinned=dataclasses.asdict(cfg.design),
+        kg_bounds=cfg.kg_prior.bounds,
+        kg_fixed=cfg.kg_prior.fixed,
+        generic=dataclasses.asdict(cfg.generic),
+        graph_path=cfg.kg_prior.graph,
+        strict=strict,
+        use_experience=cfg.kg_prior.experience,
+        algorithm=cfg.algo.name,
+        min_frames=cfg.budget.total_frames,
+    )

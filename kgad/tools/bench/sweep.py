@@ -7,7 +7,7 @@ in rounds that alternate the launchers so a change in the machine's load falls o
 A sweep's wall time counts from the command's start to its end (interpreter, Ray's start, ...):
 what a user waits for. Every cell must end FINISHED, or the number is refused.
 
-The last stdout line is JSON. Usage: ``python -m kgad.bench_sweep [--cells 4] [--jobs 2] [--rounds 1]
+The last stdout line is JSON. Usage: ``python -m kgad.tools.bench.sweep [--cells 4] [--jobs 2] [--rounds 1]
 [--launchers joblib ray_local]``.
 """
 
@@ -25,7 +25,7 @@ from typing import Any
 
 from mlflow.tracking import MlflowClient
 
-from kgad.tracking import RUN
+from kgad.tracking.contract import RUN
 
 #: Each launcher's overrides (``{jobs}``: the workers).
 LAUNCHERS = {
@@ -60,7 +60,7 @@ def run_sweep(launcher: str, cells: int, jobs: int, folder: Path) -> float:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    parser = argparse.ArgumentParser(prog="python -m kgad.bench_sweep", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m kgad.tools.bench.sweep", description=__doc__.split("\n\n")[0])
     parser.add_argument("--cells", type=int, default=4, help="cells per sweep (seeds 1..N; default 4)")
     parser.add_argument("--jobs", type=int, default=2, help="workers of the parallel launchers (default 2)")
     parser.add_argument("--rounds", type=int, default=1, help="rounds of all launchers, alternating (default 1)")

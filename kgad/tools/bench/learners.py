@@ -1,4 +1,4 @@
-"""``python -m kgad.bench_learners``: each learner's training speed, and PPO against Stable-Baselines3.
+"""``python -m kgad.tools.bench.learners``: each learner's training speed, and PPO against Stable-Baselines3.
 
 All on this machine, in one run, on the same environment factory (the cell's training env):
 
@@ -12,7 +12,7 @@ All on this machine, in one run, on the same environment factory (the cell's tra
    second of learning, with the update-to-data ratio.
 
 SB3 is a benchmark extra, never a runtime dependency: ``make bench`` installs it with ``--no-deps``
-so the torch pin holds. Usage: ``python -m kgad.bench_learners [--frames N] [hydra overrides]``;
+so the torch pin holds. Usage: ``python -m kgad.tools.bench.learners [--frames N] [hydra overrides]``;
 the last stdout line is JSON.
 """
 
@@ -30,8 +30,9 @@ from hydra import compose, initialize_config_dir
 
 from kgad.algos import LEARNERS, train
 from kgad.algos.runtime import torch_threads
-from kgad.cell import TRAIN, make_env_factory, resolve_cell
-from kgad.config import CONF_DIR, Config, register_configs, typed
+from kgad.pipeline.config import CONF_DIR, Config, register_configs, typed
+from kgad.pipeline.envs import TRAIN, make_env_factory
+from kgad.pipeline.resolve import resolve_cell
 
 
 def _cfg(overrides: list[str], tmp: str) -> Config:
@@ -64,7 +65,7 @@ def sb3_ppo(make_env, algo: dict[str, Any], frames: int, batch: int, n_envs: int
 
 
 def main(argv: list[str]) -> dict[str, Any]:
-    parser = argparse.ArgumentParser(prog="python -m kgad.bench_learners")
+    parser = argparse.ArgumentParser(prog="python -m kgad.tools.bench.learners")
     parser.add_argument("--frames", type=int, default=40960,
                         help="PPO frames per run (default: a paper cell's 40 batches of 1024)")
     parser.add_argument("--off-policy-frames", type=int, default=2048)

@@ -7,11 +7,9 @@ process never share state, and nothing is printed on stdout.
 from __future__ import annotations
 
 import fcntl
-import hashlib
 import json
 import shutil
 import signal
-import subprocess
 import tempfile
 import threading
 import time
@@ -22,61 +20,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from kgad.tracking.contract import RUN
+
 if TYPE_CHECKING:  # MLflow is imported where it is used: importing this module stays cheap
     from mlflow.entities import Run
     from mlflow.tracking import MlflowClient
-
-@dataclass(frozen=True)
-class RunContract:
-    """The names by which a cell's MLflow run is written and read: its tags, metrics and
-    artifacts. The cell (:mod:`kgad.cell`) writes them; the resume check, the sweep's parent
-    run (:mod:`kgad.sweep`), the write-back (:mod:`kgad.kg.experience`) and the tables
-    (:mod:`kgad.tables`) read them. Each name is spelled here only (use :data:`RUN`)."""
-
-    # tags: what the cell is
-    task: str = "task"
-    algo: str = "algo"
-    parameter: str = "parameter"
-    kg_prior: str = "kg_prior"
-    mechanisms: str = "mechanisms"
-    budget: str = "budget"
-    seed: str = "seed"
-    bin: str = "bin"
-    value: str = "value"  #: the swept parameter's value in the cell (SI units)
-    # tags: what makes its result (kgad.cell.cell_identity); resume matches config_hash
-    config_hash: str = "config_hash"
-    git_commit: str = "git_commit"
-    graph_hash: str = "graph_hash"
-    # tags: how it ended, and where it belongs
-    error: str = "error"
-    error_type: str = "error_type"
-    parent: str = "mlflow.parentRunId"  #: MLflow's own: the UI nests a sweep's cells under it
-    sweep: str = "kgad.sweep"  #: marks a sweep's parent run (no cell: tables and write-back skip it)
-    sweep_cells: str = "cells"  #: a sweep's parent run: how many cells the sweep has
-    # metrics
-    objective: str = "eval/avg_reward"  #: the evaluation reward per episode, its grasps summed (the sweepers' objective)
-    success_rate: str = "eval/success_rate"
-    lift_rate: str = "eval/lift_rate"
-    grasp_reward: str = "eval/grasp_reward"  #: the evaluation reward per grasp
-    frames: str = "train/frames"  #: the frames the learner really trained on
-    eval_prefix: str = "eval"  #: the policy's evaluation metrics, ``eval/<name>``
-    base_prefix: str = "base"  #: the base controller's alone on the same attempts (action_prior cells)
-    # artifacts
-    config_file: str = "config.yaml"
-    design_file: str = "design.json"
-    policy_file: str = "policy.pt"
-    error_file: str = "error.txt"
-
-    def base(self, metric: str) -> str:
-        """The base controller's counterpart of a policy evaluation metric (``eval/x`` -> ``base/x``)."""
-        head, _, name = metric.partition("/")
-        if head != self.eval_prefix:
-            raise ValueError(f"{metric!r} is no evaluation metric ({self.eval_prefix}/<name>)")
-        return f"{self.base_prefix}/{name}"
-
-
-#: The run contract of every cell.
-RUN = RunContract()
 
 _BATCH = 1000  # MLflow accepts at most 1000 metrics (100 params) per log_batch call.
 _PARAM_BATCH = 100
@@ -92,26 +40,6 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
         else:
             out[name] = json.dumps(val) if isinstance(val, list | tuple) else str(val)
     return out
-
-
-def config_hash(resolved_yaml: str) -> str:
-    """A short, stable hash of the resolved config text."""
-    return hashlib.sha256(resolved_yaml.encode()).hexdigest()[:16]
-
-
-def git_commit(repo: Path) -> str:
-    """HEAD of the repository holding the code, with ``+dirty`` for uncommitted changes."""
-    try:
-        sha = subprocess.run(
-            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=10
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True, text=True, check=True, timeout=10,
-        ).stdout.strip()
-        return sha + ("+dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 @dataclass

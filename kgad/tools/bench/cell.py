@@ -11,7 +11,7 @@ Two parts, both on this machine at this moment:
    the step keeps the scene identical; a separate bare run after a reset would time a resting
    object without contacts and understate the physics. Also the floating arm's speed-up.
 
-The last stdout line is JSON. Usage: ``python -m kgad.bench [--env-only] [hydra overrides]``.
+The last stdout line is JSON. Usage: ``python -m kgad.tools.bench.cell [--env-only] [hydra overrides]``.
 """
 
 from __future__ import annotations
@@ -24,10 +24,12 @@ from typing import Any
 
 from hydra import compose, initialize_config_dir
 
-from kgad.cell import grasp_env_factory, grasp_strategy_of, resolve_cell, run_cell
-from kgad.config import CONF_DIR, Config, register_configs, typed
-from kgad.design import GraspStrategy
 from kgad.envs.scripted import ScriptedGrasp
+from kgad.facts import GraspStrategy
+from kgad.pipeline.cell import run_cell
+from kgad.pipeline.config import CONF_DIR, Config, register_configs, typed
+from kgad.pipeline.envs import grasp_env_factory, grasp_strategy_of
+from kgad.pipeline.resolve import resolve_cell
 
 #: env.step calls timed per arm in part 2.
 ENV_STEPS = 3000

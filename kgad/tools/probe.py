@@ -1,4 +1,4 @@
-"""``python -m kgad.probe task=cube design.force=30 design.friction=0.5 seed=3``
+"""``python -m kgad.tools.probe task=cube design.force=30 design.friction=0.5 seed=3``
 
 Runs one scripted (non-learned) grasp — align, descend, close, lift, carry, place — with the given
 design and prints one JSON object as the last line of stdout; logs go to stderr. It is how an
@@ -32,11 +32,11 @@ def probe(overrides: list[str]) -> dict[str, Any]:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from kgad.cell import EVAL, grasp_env_factory, grasp_strategy_of, resolve_cell
-    from kgad.config import CONF_DIR, register_configs, typed
     from kgad.envs.reward import DESIGN_TERMS, TASK_TERMS
     from kgad.envs.scripted import ScriptedGrasp
-    from kgad.resolve import violations
+    from kgad.pipeline.config import CONF_DIR, register_configs, typed
+    from kgad.pipeline.envs import EVAL, grasp_env_factory, grasp_strategy_of
+    from kgad.pipeline.resolve import resolve_cell, violations
 
     register_configs()
     GlobalHydra.instance().clear()
@@ -95,7 +95,7 @@ def main(argv: list[str]) -> int:
             report = probe(argv)
     except Exception as err:  # noqa: BLE001 - a CLI: name the problem, exit non-zero
         cause = f" ({err.__cause__})" if err.__cause__ else ""
-        print(f"kgad.probe: {type(err).__name__}: {err}{cause}", file=sys.stderr)
+        print(f"kgad.tools.probe: {type(err).__name__}: {err}{cause}", file=sys.stderr)
         return 2
     print(json.dumps(report, sort_keys=True, allow_nan=False), flush=True)
     return 0

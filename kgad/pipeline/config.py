@@ -17,10 +17,11 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig
+from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig, check_workers
 from kgad.envs.reward import RewardConfig
 from kgad.envs.success import SuccessConfig
 from kgad.envs.task import TaskThresholds
+from kgad.tracking.uri import DEFAULT_URI, StoreError, check_tracking_uri
 
 #: The repository's ``conf/`` folder, found from the package so ``python -m kgad.run`` works anywhere.
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
@@ -79,12 +80,6 @@ class DesignConfig:
     stroke: float | None = None  #: stroke S, maximum opening between the fingers [m].
 
 
-#: Config keys that do not change a cell's result, left out of its config_hash
-#: (kgad.cell.cell_identity) and never splitting a table's rows (kgad.tables): where it is logged,
-#: whether it prints progress or skips a finished twin, the evaluation's processes (the same
-#: figures with any number), whether a GIF is recorded.
-RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif")
-
 #: The knowledge mechanisms a cell can switch (``kg_prior.<name>``), in their tag order.
 MECHANISMS: tuple[str, ...] = ("bounds", "fixed", "reward", "action_prior")
 
@@ -97,7 +92,7 @@ class KGPriorConfig:
     #: mechanism `bounds`: every parameter's feasible range from the graph's rules, given the
     #: others (the swept one's bins lie in it, the others are checked against it); else the
     #: generic ranges of conf `generic`. Alone (without `fixed`), a generic default outside its
-    #: graph range is moved to the range's nearest end (kgad.resolve.project_defaults).
+    #: graph range is moved to the range's nearest end (kgad.pipeline.resolve.project_defaults).
     bounds: bool = MISSING
     #: mechanism `fixed`: the other parameters from the graph's recommendation (else the generic defaults).
     fixed: bool = MISSING
@@ -162,10 +157,10 @@ class SimConfig:
 class TrackingConfig:
     """Where MLflow records the cell."""
 
-    uri: str = "sqlite:///mlflow.db"  #: MLflow tracking URI (SQLite file by default; a server URL for several machines).
+    uri: str = DEFAULT_URI  #: MLflow tracking URI (SQLite file by default; a server URL for several machines).
     experiment: str = "kgad"  #: MLflow experiment name.
     #: the parent run of the sweep this cell belongs to (set by kgad.run from the sweep's folder;
-    #: kgad.sweep), or null.
+    #: kgad.pipeline.sweep), or null.
     parent_run: str | None = None
 
 
@@ -187,7 +182,7 @@ class Config:
     seed: int = 0  #: seeds torch, numpy and the environments (0 <= seed < 2**32).
     quiet: bool = False  #: suppress the progress bar (the summary still prints).
     #: skip the cell if its experiment holds a FINISHED run with its config_hash (the same design,
-    #: task, learner, mechanisms, budget, seed, graph and code: kgad.cell.cell_identity) and redo
+    #: task, learner, mechanisms, budget, seed, graph and code: kgad.pipeline.identity.cell_identity) and redo
     #: it if that run FAILED, was KILLED or is missing; null: true in a sweep (-m), false for one cell.
     resume: bool | None = None
 
@@ -215,15 +210,6 @@ def _positive_ints(prefix: str, obj: object, names: tuple[str, ...], least: int 
             raise _refuse(f"{prefix}.{name}", value, f"it must be an integer >= {least}")
 
 
-def check_workers(frames_per_batch: int, workers: int) -> None:
-    """Refuse a collection that cannot split a batch evenly among its worker processes."""
-    if workers < 1:
-        raise _refuse("budget.train_workers", workers, "it must be an integer >= 1")
-    if frames_per_batch % workers:
-        raise _refuse("budget.frames_per_batch", frames_per_batch,
-                      f"it must be a multiple of budget.train_workers={workers} (each collects an equal share)")
-
-
 def check(cfg: Config) -> None:
     """Refuse a config value that cannot work, naming its key (:class:`ConfigError`); what needs
     the graph (a value outside its feasible range) is checked when the cell's design is resolved."""
@@ -234,7 +220,10 @@ def check(cfg: Config) -> None:
     if b.total_frames < b.frames_per_batch:
         raise _refuse("budget.total_frames", b.total_frames,
                       f"it must be at least budget.frames_per_batch={b.frames_per_batch} (one batch, one update)")
-    check_workers(b.frames_per_batch, b.train_workers)
+    try:  # the learners' own check, which names the budget's keys
+        check_workers(b.frames_per_batch, b.train_workers)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
     if not 0 <= cfg.seed < SEED_LIMIT:
         raise _refuse("seed", cfg.seed, f"it must be an integer in [0, {SEED_LIMIT})")
     prm = cfg.parameter
@@ -252,44 +241,10 @@ def check(cfg: Config) -> None:
     if cfg.kg_prior.graph is not None and not Path(cfg.kg_prior.graph).exists():
         raise _refuse("kg_prior.graph", cfg.kg_prior.graph,
                       "it names no file or folder (a Turtle file, a folder of them, or null for the shipped graph)")
-    check_tracking_uri(cfg.tracking.uri)
-
-
-#: The first bytes of every SQLite database file.
-SQLITE_HEADER = b"SQLite format 3\x00"
-
-
-def check_tracking_uri(uri: str, key: str = "tracking.uri", create: bool = True) -> None:
-    """Refuse a tracking store that cannot work: a SQLite store whose folder does not exist or
-    cannot be written, or whose file is not a SQLite database (with ``create=False``, reading a
-    store, also a file that does not exist); a server (``http://``, ``https://``) that does not
-    answer MLflow's ``/health`` (MLflow itself would retry for minutes); a plain folder (MLflow 3
-    refuses its file store). Database URIs MLflow opens itself (``postgresql://``, ...) are left to it."""
-    if uri.startswith(("http://", "https://")):
-        from kgad.server import healthy  # standard library only
-
-        if not healthy(uri, timeout=5.0):
-            raise _refuse(key, uri, "no MLflow tracking server answers there (start one with `make server`, "
-                                    "or use a SQLite store: sqlite:///<file>.db)")
-        return
-    if "://" not in uri or uri.startswith("file:"):
-        raise _refuse(key, uri, "MLflow 3 refuses a plain folder (its file store): use sqlite:///<file>.db "
-                                "or a tracking server, http://<host>:<port>")
-    if not uri.startswith("sqlite:///"):
-        return
-    path = Path(uri.removeprefix("sqlite:///"))
-    if path.is_file():
-        with path.open("rb") as fh:
-            head = fh.read(len(SQLITE_HEADER))
-        if head and head != SQLITE_HEADER:
-            raise _refuse(key, uri, f"{path} is not a SQLite database (an MLflow store is sqlite:///<file>.db)")
-        return
-    if not create:
-        raise _refuse(key, uri, f"{path} does not exist (no store to read)")
-    folder = path.parent
-    if not folder.is_dir() or not os.access(folder, os.W_OK):
-        raise _refuse(key, uri, f"the folder {folder} does not exist or cannot be written "
-                                f"(the store is created there)")
+    try:
+        check_tracking_uri(cfg.tracking.uri)
+    except StoreError as err:
+        raise ConfigError(str(err)) from None
 
 
 def typed(cfg: DictConfig) -> Config:

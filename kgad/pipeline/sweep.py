@@ -26,7 +26,8 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from kgad.tracking import RUN
+from kgad.tracking import store
+from kgad.tracking.contract import RUN
 
 #: The file in a sweep's folder that names its parent run (read by the cells: :func:`parent_of`).
 PARENT_FILE = "kgad_sweep_run.txt"
@@ -53,13 +54,13 @@ USAGE_ERROR = 2
 
 
 def refuse_bad_cells(cells: list[list[str]], config_name: str, uri: str) -> None:
-    """Check the sweep's tracking store ``uri`` once, then type every cell's config before the first starts (:func:`kgad.config.typed`: the checks
+    """Check the sweep's tracking store ``uri`` once, then type every cell's config before the first starts (:func:`kgad.pipeline.config.typed`: the checks
     of a single cell's command line); if any is refused, print each refused cell with its
     message and exit with :data:`USAGE_ERROR`: no cell runs, no run is created. What needs the
     graph (a design value outside its feasible range) is refused when its cell resolves."""
     from hydra import compose
 
-    from kgad.config import ConfigError, check_tracking_uri, typed
+    from kgad.pipeline.config import ConfigError, check_tracking_uri, typed
 
     try:  # once: a server that does not answer would be asked again for every cell
         check_tracking_uri(uri)
@@ -91,12 +92,10 @@ class SweepRun(Callback):
     """See the module docstring. Registered in ``conf/config.yaml`` (``hydra.callbacks``)."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        from kgad import tracking
-
         uri, experiment = config.tracking.uri, config.tracking.experiment
         cells = sweep_cells(config)
         refuse_bad_cells(cells, config.hydra.job.config_name, uri)
-        client, exp_id = tracking.open_experiment(uri, experiment)
+        client, exp_id = store.open_experiment(uri, experiment)
         run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
             RUN.sweep: "true", "sweep_dir": str(Path(config.hydra.sweep.dir).resolve()),
             "overrides": " ".join(config.hydra.overrides.task), RUN.sweep_cells: str(len(cells)),
@@ -140,7 +139,7 @@ def start_ray(sweep_dir: Path, init: DictConfig | dict[str, Any]) -> None:
     import ray
 
     raw = OmegaConf.to_container(init, resolve=True) if isinstance(init, DictConfig) else init
-    settings: dict[str, Any] = {str(key): value for key, value in dict(raw).items()}  # type: ignore[arg-type]
+    settings: dict[str, Any] = {str(key): value for key, value in dict(raw).items()}  # type: ignore[arg-type,misc]
     os.environ.setdefault("RAY_DISABLE_FAILURE_SIGNAL_HANDLER", "1")
     if settings.get("address") is None and not (os.environ.get("RAY_AUTH_TOKEN")
                                                 or os.environ.get("RAY_AUTH_TOKEN_PATH")):

@@ -1,6 +1,6 @@
 """A tracking server for several machines: ``mlflow server`` over a PostgreSQL backend store.
 
-``python -m kgad.server`` (or ``make server``) keeps a PostgreSQL cluster and the artifacts in one
+``python -m kgad.tracking.server`` (or ``make server``) keeps a PostgreSQL cluster and the artifacts in one
 folder (``.kgad-server/`` by default: ``pgdata/``, ``artifacts/``, the logs), creates the cluster
 and its ``mlflow`` database the first time, starts PostgreSQL on 127.0.0.1 only (no Unix socket,
 password authentication; the password lives in ``pgpass``, mode 0600, never on a command line) and
@@ -24,12 +24,12 @@ import socket
 import subprocess
 import sys
 import time
-import urllib.error
-import urllib.request
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+
+from kgad.tracking.uri import healthy
 
 #: The database role and the database of the backend store.
 ROLE, DATABASE = "kgad", "mlflow"
@@ -177,15 +177,6 @@ def stop_postgres(server: Server) -> None:
                                    "stop"]), capture_output=True, env=_env(server), check=False)
 
 
-def healthy(uri: str, timeout: float = 2.0) -> bool:
-    """Whether an MLflow server answers ``/health`` at ``uri``."""
-    try:
-        with urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=timeout) as reply:
-            return bool(reply.status == 200)
-    except (urllib.error.URLError, OSError, ValueError):
-        return False
-
-
 def mlflow_command(server: Server) -> list[str]:
     """The ``mlflow server`` command line (the backend store's password comes from PGPASSFILE)."""
     cmd = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", server.backend_store_uri,
@@ -230,7 +221,7 @@ def running(server: Server, ready_timeout: float = 120.0) -> Iterator[subprocess
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m kgad.server", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m kgad.tracking.server", description=__doc__.split("\n\n")[0])
     parser.add_argument("--dir", type=Path, default=Path(".kgad-server"),
                         help="the folder of the PostgreSQL cluster, the artifacts and the logs (default: .kgad-server)")
     parser.add_argument("--host", default="127.0.0.1", help="the MLflow server's address (default: 127.0.0.1)")
@@ -258,21 +249,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         with running(server) as proc:
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, on_signal)
-            print(f"kgad.server: ready: tracking.uri={server.uri} (use tracking=server); PostgreSQL "
+            print(f"kgad.tracking.server: ready: tracking.uri={server.uri} (use tracking=server); PostgreSQL "
                   f"{server.backend_store_uri}, artifacts in {server.artifacts}; Ctrl-C stops both", flush=True)
             while proc.poll() is None and not stop["signal"]:
                 time.sleep(0.5)
             if not stop["signal"]:
-                print(f"kgad.server: mlflow server exited with {proc.returncode}; see {server.root / 'mlflow.log'}",
+                print(f"kgad.tracking.server: mlflow server exited with {proc.returncode}; see {server.root / 'mlflow.log'}",
                       file=sys.stderr)
                 return 1
     except ServerError as err:
-        print(f"kgad.server: error: {err}", file=sys.stderr)
+        print(f"kgad.tracking.server: error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("kgad.server: stopped while starting", file=sys.stderr)
+        print("kgad.tracking.server: stopped while starting", file=sys.stderr)
         return 130
-    print("kgad.server: stopped (MLflow server and PostgreSQL)", file=sys.stderr)
+    print("kgad.tracking.server: stopped (MLflow server and PostgreSQL)", file=sys.stderr)
     return 0
 
 

@@ -1,0 +1,162 @@
+"""One job = one cell: resolve the design, train, evaluate, log it all in one MLflow run."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from kgad.algos import EvalResult, TrainResult, evaluate, train
+from kgad.algos.evaluation import ZeroAction
+from kgad.envs.grasp import ACTION_DIM
+from kgad.pipeline.config import Config, as_container, as_yaml
+from kgad.pipeline.envs import CellEnvs
+from kgad.pipeline.identity import cell_identity, tags_of
+from kgad.pipeline.resolve import Resolution, resolve_cell
+from kgad.pipeline.summary import print_summary
+from kgad.reports import figures
+from kgad.tracking import store
+from kgad.tracking.contract import RUN
+
+
+@dataclass
+class CellOutcome:
+    """What a finished cell hands back: its design, training, evaluation and run."""
+
+    resolution: Resolution
+    train: TrainResult
+    eval: EvalResult
+    run_id: str
+    wall_time: float
+    logging_time: float
+    base: EvalResult | None = None  #: the base controller alone (action_prior), on the same attempts
+
+
+#: The evaluation figures a learning-curve point records (independent of the attempts per episode).
+CURVE_METRICS: tuple[str, ...] = (RUN.success_rate, RUN.lift_rate, RUN.damage_rate, RUN.grasp_reward)
+
+
+def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callable[[TrainResult], None] | None:
+    """The learners' ``on_batch`` hook that evaluates the policy every ``budget.eval_every`` frames
+    on ``budget.curve_grasps`` fresh attempts (the evaluation yardstick, its own seeds) and adds
+    :data:`CURVE_METRICS` to the training curves at those frames; None if ``eval_every`` is 0. The
+    last point is the final evaluation's, so none is taken at the end of training."""
+    every, total = int(cfg.budget.eval_every), int(cfg.budget.total_frames)  # checked: kgad.pipeline.config.check
+    if every == 0:
+        return None
+    next_at = [every]
+
+    def on_batch(result: TrainResult) -> None:
+        if result.frames < next_at[0] or result.frames >= total:
+            return
+        next_at[0] = (result.frames // every + 1) * every
+        ev = evaluate(make_eval_env, result.actor, episodes=1, grasps=int(cfg.budget.curve_grasps),
+                      seed=cfg.seed + CURVE_SEED_OFFSET + result.frames, workers=1)
+        metrics = ev.metrics()
+        for name in CURVE_METRICS:
+            result.add(name, result.frames, metrics[name])
+
+    return on_batch
+
+
+#: Learning-curve evaluations take their seeds here (then + frames), apart from the final evaluation's.
+CURVE_SEED_OFFSET = 500_000
+
+
+def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int) -> Path:
+    """One evaluation grasp of the trained policy, rendered to a GIF."""
+    from kgad.algos.evaluation import EVAL_SEED_OFFSET, numpy_policy
+    from kgad.envs.media import record_gif
+
+    env = make_env()
+    try:
+        record_gif(env, numpy_policy(actor), path, seed=seed + EVAL_SEED_OFFSET)
+    finally:
+        env.close()
+    return path
+
+
+def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome:
+    """Run one cell end to end inside one MLflow run (FAILED, with the error, if anything raises;
+    KILLED by SIGTERM or SIGINT), its training curves streamed to the run batch by batch.
+    ``identity``: :func:`cell_identity`'s tags, computed here if not given."""
+    start = time.perf_counter()
+    resolved_yaml = as_yaml(cfg)
+    tags = {**tags_of(cfg), **(identity or cell_identity(cfg))}
+    if cfg.tracking.parent_run:
+        tags[RUN.parent] = cfg.tracking.parent_run
+    run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"
+    with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name) as run:
+        run.set_tags(tags)
+        run.log_params(store.flatten(as_container(cfg)))
+        run.log_text(resolved_yaml, RUN.config_file)
+
+        res = resolve_cell(cfg)
+        run.log_json(res.as_dict(), RUN.design_file)
+        run.log_params({f"design.resolved.{k}": repr(v) for k, v in res.design.as_dict().items()})
+        swept_value = getattr(res.design, res.swept)
+        run.set_tags({RUN.value: swept_value, RUN.swept_value: swept_value})
+
+        np.random.seed(cfg.seed)
+        envs = CellEnvs.build(cfg, res)
+        run.set_tags({RUN.train_reward: envs.train_setup.source, RUN.eval_reward: envs.eval_setup.source})
+        run.log_json(envs.train_setup.as_dict(), RUN.train_reward_file)
+        run.log_json(envs.eval_setup.as_dict(), RUN.eval_reward_file)
+        make_eval_env = envs.make_eval
+        stream, curve_points = store.CurveStream(run), curve_evaluator(cfg, make_eval_env)
+
+        def on_batch(result: TrainResult) -> None:
+            if curve_points is not None:
+                curve_points(result)
+            stream(result)
+
+        trained = train(
+            envs.make_train,
+            cfg.algo,
+            total_frames=cfg.budget.total_frames,
+            frames_per_batch=cfg.budget.frames_per_batch,
+            seed=cfg.seed,
+            workers=cfg.budget.train_workers,
+            progress=not cfg.quiet,
+            on_batch=on_batch,
+        )
+        stream.flush(trained.curves)
+
+        # the evaluation protocol: the same attempts for the policy and, under action_prior, for
+        # the base controller alone (what the learner adds to the knowledge)
+        protocol = dict(episodes=cfg.budget.eval_episodes, grasps=cfg.budget.eval_grasps, seed=cfg.seed,
+                        workers=cfg.budget.eval_workers)
+        result = evaluate(make_eval_env, trained.actor, **protocol)
+        base = evaluate(make_eval_env, ZeroAction(ACTION_DIM), **protocol) if cfg.kg_prior.action_prior else None
+        wall = time.perf_counter() - start
+        run.log_metrics(
+            {
+                **result.metrics(RUN.eval_prefix),
+                **(base.metrics(RUN.base_prefix) if base is not None else {}),
+                **({RUN.time_base_eval: base.wall_time} if base is not None else {}),
+                RUN.time_train: trained.wall_time,
+                RUN.time_physics_train: trained.physics_time,
+                RUN.time_learn: trained.learn_time,
+                RUN.gradient_steps: trained.gradient_steps,
+                RUN.frames: trained.frames,
+                RUN.time_collect: trained.collect_time,
+                RUN.time_eval: result.wall_time,
+                RUN.time_cell: wall,
+            },
+            step=trained.frames,  # the end of the learning curves
+        )
+        png = figures.reward_curve(trained.curves, run.artifact_dir / RUN.curve_figure, run_name)
+        run.log_file(png)
+        if cfg.sim.gif:
+            run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / RUN.grasp_gif, cfg.seed))
+        torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
+        run.log_file(run.artifact_dir / RUN.policy_file)
+        outcome = CellOutcome(res, trained, result, run.run_id, time.perf_counter() - start, run.logging_time, base)
+    print_summary(cfg, outcome)
+    return outcome

@@ -1,0 +1,1 @@
+"""Read-back: tables and figures built from the logged runs, written into the README."""

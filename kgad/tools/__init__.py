@@ -1,0 +1,1 @@
+"""Developer tools beside the pipeline: the scripted probe, the boundary sweep, the benchmarks."""

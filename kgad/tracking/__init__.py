@@ -1,0 +1,1 @@
+"""Where runs are recorded: the run contract, the MLflow store, its URI checks, the server, the archive."""

@@ -1,0 +1,103 @@
+"""The run contract: every tag, metric and artifact name by which a cell's MLflow run is written and read."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RunContract:
+    """The names by which a cell's MLflow run is written and read: its tags, metrics and
+    artifacts. The cell (:mod:`kgad.pipeline.cell`) and the learners' curves (:mod:`kgad.algos`) write them; the resume check, the sweep's parent
+    run (:mod:`kgad.pipeline.sweep`), the write-back (:mod:`kgad.kg.experience`) and the tables
+    (:mod:`kgad.reports.tables`) read them. Each name is spelled here only (use :data:`RUN`)."""
+
+    # tags: what the cell is
+    task: str = "task"
+    algo: str = "algo"
+    parameter: str = "parameter"
+    kg_prior: str = "kg_prior"
+    mechanisms: str = "mechanisms"
+    budget: str = "budget"
+    seed: str = "seed"
+    bin: str = "bin"
+    value: str = "value"  #: the swept parameter's value in the cell (SI units)
+    swept_value: str = "swept_value"  #: the same value, as resolved (the tag `value` is rewritten to it)
+    experience: str = "experience"  #: whether recorded design experience could reach the cell
+    train_reward: str = "train_reward"  #: the training reward's source: config or graph
+    eval_reward: str = "eval_reward"  #: the evaluation reward's source (always config: the one yardstick)
+    # tags: what makes its result (kgad.pipeline.identity.cell_identity); resume matches config_hash
+    config_hash: str = "config_hash"
+    git_commit: str = "git_commit"
+    graph_hash: str = "graph_hash"
+    # tags: how it ended, and where it belongs
+    error: str = "error"
+    error_type: str = "error_type"
+    parent: str = "mlflow.parentRunId"  #: MLflow's own: the UI nests a sweep's cells under it
+    sweep: str = "kgad.sweep"  #: marks a sweep's parent run (no cell: tables and write-back skip it)
+    sweep_cells: str = "cells"  #: a sweep's parent run: how many cells the sweep has
+    sweep_dir: str = "sweep_dir"  #: a sweep's parent run: the sweep's folder
+    sweep_overrides: str = "overrides"  #: a sweep's parent run: its command line's overrides
+    # metrics
+    objective: str = "eval/avg_reward"  #: the evaluation reward per episode, its grasps summed (the sweepers' objective)
+    success_rate: str = "eval/success_rate"
+    lift_rate: str = "eval/lift_rate"
+    grasp_reward: str = "eval/grasp_reward"  #: the evaluation reward per grasp
+    damage_rate: str = "eval/damage_rate"
+    train_prefix: str = "train"  #: the learners' curves, ``train/<name>`` (loss statistics among them)
+    frames: str = "train/frames"  #: the frames the learner really trained on
+    step_reward: str = "train/step_reward"  #: mean training reward per step of a batch
+    episode_return: str = "train/episode_return"  #: mean return of the training episodes ended in a batch
+    train_success_rate: str = "train/success_rate"  #: success rate of those training episodes
+    gradient_steps: str = "train/gradient_steps"
+    time_cell: str = "time/cell_s"  #: wall time of the whole cell [s]
+    time_train: str = "time/train_s"  #: training, collection and learning together [s]
+    time_collect: str = "time/collect_s"  #: collecting frames [s]
+    time_physics_train: str = "time/physics_train_s"  #: the physics engine's share of training [s]
+    time_learn: str = "time/learn_s"  #: gradient updates [s]
+    time_eval: str = "time/eval_s"  #: the final evaluation [s]
+    time_base_eval: str = "time/base_eval_s"  #: the base controller's evaluation (action_prior cells) [s]
+    sweep_done: str = "sweep/done"  #: a sweep's parent run: cells ended so far (so are the next three)
+    sweep_finished: str = "sweep/finished"
+    sweep_failed: str = "sweep/failed"
+    sweep_total: str = "sweep/total"
+    sweep_skipped: str = "sweep/skipped_cell"  #: a point per cell that resume skipped (its step: the job number)
+    eval_prefix: str = "eval"  #: the policy's evaluation metrics, ``eval/<name>``
+    base_prefix: str = "base"  #: the base controller's alone on the same attempts (action_prior cells)
+    # artifacts
+    config_file: str = "config.yaml"
+    design_file: str = "design.json"
+    policy_file: str = "policy.pt"
+    error_file: str = "error.txt"
+    train_reward_file: str = "train_reward.json"
+    eval_reward_file: str = "eval_reward.json"
+    curve_figure: str = "reward_curve.png"
+    grasp_gif: str = "grasp.gif"
+    sweep_cells_file: str = "cells.txt"  #: a sweep's parent run: every cell's overrides, a line each
+    sweeper_file: str = "sweeper.yaml"  #: a sweep's parent run: its sweeper's config
+
+    def mechanism(self, name: str) -> str:
+        """The tag that says whether knowledge mechanism ``name`` was on (``kg_prior.<name>``)."""
+        return f"{self.kg_prior}.{name}"
+
+    def train(self, name: str) -> str:
+        """A learner's curve ``name`` as logged (``train/<name>``)."""
+        return f"{self.train_prefix}/{name}"
+
+    def base(self, metric: str) -> str:
+        """The base controller's counterpart of a policy evaluation metric (``eval/x`` -> ``base/x``)."""
+        head, _, name = metric.partition("/")
+        if head != self.eval_prefix:
+            raise ValueError(f"{metric!r} is no evaluation metric ({self.eval_prefix}/<name>)")
+        return f"{self.base_prefix}/{name}"
+
+
+#: The run contract of every cell.
+RUN = RunContract()
+
+
+#: Config keys (params) that do not change a cell's result: left out of its config_hash
+#: (:func:`kgad.pipeline.identity.cell_identity`) and never splitting a table's rows
+#: (:mod:`kgad.reports.tables`): where it is logged, whether it prints progress or skips a
+#: finished twin, the evaluation's processes (the same figures with any number), whether a GIF is recorded.
+RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif")

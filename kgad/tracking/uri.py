@@ -1,0 +1,63 @@
+"""What a tracking store's URI must be: a writable SQLite file or a server that answers (standard library only)."""
+
+from __future__ import annotations
+
+import os
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+#: The project's tracking store: a SQLite file in the folder the command runs in.
+DEFAULT_URI = "sqlite:///mlflow.db"
+
+
+class StoreError(ValueError):
+    """A tracking store that cannot work; the message names the key, the URI and what is allowed."""
+
+
+def _refuse(key: str, value: object, allowed: str) -> StoreError:
+    return StoreError(f"{key}={value!r} is not allowed: {allowed}")
+
+
+def healthy(uri: str, timeout: float = 2.0) -> bool:
+    """Whether an MLflow server answers ``/health`` at ``uri``."""
+    try:
+        with urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=timeout) as reply:
+            return bool(reply.status == 200)
+    except (urllib.error.URLError, OSError, ValueError):
+        return False
+
+
+#: The first bytes of every SQLite database file.
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def check_tracking_uri(uri: str, key: str = "tracking.uri", create: bool = True) -> None:
+    """Refuse a tracking store that cannot work: a SQLite store whose folder does not exist or
+    cannot be written, or whose file is not a SQLite database (with ``create=False``, reading a
+    store, also a file that does not exist); a server (``http://``, ``https://``) that does not
+    answer MLflow's ``/health`` (MLflow itself would retry for minutes); a plain folder (MLflow 3
+    refuses its file store). Database URIs MLflow opens itself (``postgresql://``, ...) are left to it."""
+    if uri.startswith(("http://", "https://")):
+        if not healthy(uri, timeout=5.0):
+            raise _refuse(key, uri, "no MLflow tracking server answers there (start one with `make server`, "
+                                    "or use a SQLite store: sqlite:///<file>.db)")
+        return
+    if "://" not in uri or uri.startswith("file:"):
+        raise _refuse(key, uri, "MLflow 3 refuses a plain folder (its file store): use sqlite:///<file>.db "
+                                "or a tracking server, http://<host>:<port>")
+    if not uri.startswith("sqlite:///"):
+        return
+    path = Path(uri.removeprefix("sqlite:///"))
+    if path.is_file():
+        with path.open("rb") as fh:
+            head = fh.read(len(SQLITE_HEADER))
+        if head and head != SQLITE_HEADER:
+            raise _refuse(key, uri, f"{path} is not a SQLite database (an MLflow store is sqlite:///<file>.db)")
+        return
+    if not create:
+        raise _refuse(key, uri, f"{path} does not exist (no store to read)")
+    folder = path.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise _refuse(key, uri, f"the folder {folder} does not exist or cannot be written "
+                                f"(the store is created there)")
