@@ -1,4 +1,4 @@
-# The root config of one design cell. Every group's options extend a schema in kgad/config.py.
+# The root config of one design cell. Every group's options extend a schema in kgad/pipeline/config.py.
 defaults:
   - config_schema
   - schema/thresholds@task.thresholds   # the task's event thresholds and design-check facts (kgad/envs/task.py)
@@ -29,7 +29,7 @@ hydra:
   job:
     chdir: false
   callbacks:
-    sweep_run:   # a parent MLflow run per multirun: its cells, progress and ETA (kgad/sweep.py)
+    sweep_run:   # a parent MLflow run per multirun: its cells, progress and ETA (kgad/pipeline/sweep.py)
       _target_: kgad.pipeline.sweep.SweepRun
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${task.name}_${parameter.name}

@@ -116,21 +116,12 @@ def test_an_experiment_file_overrides_the_root_configs_own_keys(tmp_path):
     silently win over the experiment's)."""
     import shutil
 
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from kgad.pipeline.config import register_configs
+    from kgad.pipeline.config import compose_dict
 
     conf = tmp_path / "conf"
     shutil.copytree(CONF_DIR, conf)
     (conf / "experiment" / "probe.yaml").write_text(
         "# @package _global_\nseed: 7\ngeneric:\n  length: {default: 0.05}\nbudget:\n  eval_grasps: 3\n")
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=["experiment=probe"])
-            assert (cfg.seed, cfg.generic.length.default, cfg.budget.eval_grasps) == (7, 0.05, 3)
-            assert compose(config_name="config", overrides=["experiment=probe", "seed=3"]).seed == 3
-    finally:
-        GlobalHydra.instance().clear()
+    cfg = compose_dict("experiment=probe", conf_dir=conf)
+    assert (cfg.seed, cfg.generic.length.default, cfg.budget.eval_grasps) == (7, 0.05, 3)
+    assert compose_dict("experiment=probe", "seed=3", conf_dir=conf).seed == 3

@@ -356,21 +356,14 @@ def test_the_env_needs_its_facts_and_never_loads_the_graph(monkeypatch):
 def test_kg_prior_on_and_off_evaluate_the_same_design_in_the_same_env():
     """The evaluation env of an on/off ablation with the same design is the same task with the same
     reward (the graph shapes only the training reward, tests/test_yardstick.py)."""
-    from hydra import compose, initialize_config_dir
-
-    from kgad.pipeline.config import CONF_DIR, register_configs, typed
+    from kgad.pipeline.config import compose_config
     from kgad.pipeline.envs import make_env_factory
     from kgad.pipeline.resolve import resolve_cell
 
-    register_configs()
     envs = {}
     for prior in ("on", "off"):
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = typed(compose(
-                config_name="config",
-                overrides=["task=cube", f"kg_prior={prior}", "design.length=0.06", "design.force=80",
-                           "design.friction=0.7", "design.stroke=0.1", "sim.arm=floating"],
-            ))
+        cfg = compose_config("task=cube", f"kg_prior={prior}", "design.length=0.06", "design.force=80",
+                             "design.friction=0.7", "design.stroke=0.1", "sim.arm=floating")
         envs[prior] = make_env_factory(cfg, resolve_cell(cfg))()
     try:
         on, off = envs["on"].unwrapped, envs["off"].unwrapped

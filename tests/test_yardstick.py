@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
 from tensordict import TensorDict
 
 from kgad.algos import evaluate
 from kgad.envs.scripted import ScriptedGrasp
-from kgad.pipeline.config import CONF_DIR, register_configs, typed
+from kgad.pipeline.config import compose_config
 from kgad.pipeline.envs import EVAL, TRAIN, grasp_env_factory, grasp_strategy_of, reward_setup
 from kgad.pipeline.resolve import resolve_cell
 
@@ -20,10 +18,7 @@ GEAR = ["design.length=0.04", "design.force=10", "design.friction=0.6", "design.
 
 
 def cfg_for(*overrides: str):
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return typed(compose(config_name="config", overrides=list(overrides)))
+    return compose_config(*overrides)
 
 
 class ScriptedPolicy:

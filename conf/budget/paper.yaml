@@ -7,5 +7,4 @@ total_frames: 40960      # 40 batches of 1024 (the first multiple of the batch a
 frames_per_batch: 1024
 eval_episodes: 10
 eval_grasps: 200
-max_episode_steps: 100
 eval_every: 8192        # a learning-curve point every 8192 frames (budget.curve_grasps attempts)

@@ -7,5 +7,4 @@ total_frames: 16384
 frames_per_batch: 1024
 eval_episodes: 2
 eval_grasps: 5
-max_episode_steps: 100
 eval_every: 4096        # a learning-curve point every 4096 frames (budget.curve_grasps attempts)

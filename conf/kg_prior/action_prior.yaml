@@ -8,4 +8,3 @@ bounds: false
 fixed: false
 reward: false
 action_prior: true
-graph: null

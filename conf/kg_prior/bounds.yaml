@@ -8,4 +8,3 @@ bounds: true
 fixed: false
 reward: false
 action_prior: false
-graph: null

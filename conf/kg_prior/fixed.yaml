@@ -8,4 +8,3 @@ bounds: false
 fixed: true
 reward: false
 action_prior: false
-graph: null

@@ -4,8 +4,7 @@ defaults:
   - /schema/kg_prior@_here_
 
 name: "on"
-bounds: true     # every parameter's feasible range from the graph's rules (the swept one's bins; the others checked)
-fixed: true      # the other parameters from the graph's recommendation
-reward: true     # the graph's reward profile shapes the training reward
-action_prior: true   # the graph's grasp strategy is a base controller the policy corrects (residual)
-graph: null      # null: the shipped graph (kgad/kg/data); or a Turtle file / folder
+bounds: true
+fixed: true
+reward: true
+action_prior: true

@@ -8,4 +8,3 @@ bounds: false
 fixed: false
 reward: true
 action_prior: false
-graph: null

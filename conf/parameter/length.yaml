@@ -1,8 +1,5 @@
-# Sweep the length: parameter.bin=k picks the centre of bin k of n_bins; parameter.value=x picks x.
+# Sweep the length: parameter.bin=k picks the centre of bin k of parameter.n_bins; parameter.value=x picks x.
 defaults:
   - /schema/parameter@_here_
 
 name: length
-n_bins: 10
-bin: null
-value: null

@@ -1,8 +1,5 @@
-# Sweep the stroke: parameter.bin=k picks the centre of bin k of n_bins; parameter.value=x picks x.
+# Sweep the stroke: parameter.bin=k picks the centre of bin k of parameter.n_bins; parameter.value=x picks x.
 defaults:
   - /schema/parameter@_here_
 
 name: stroke
-n_bins: 10
-bin: null
-value: null

@@ -1,9 +1,7 @@
-# Grasp the gear in its initial area, lift 0.10 m, move 0.10 m along +x, place (paper section 2.1.1).
+# Grasp the gear in its initial area, lift, move along +x, place (paper section 2.1.1); the area,
+# lift height and move distance are TaskConfig's defaults (kgad/pipeline/config.py).
 defaults:
   - /schema/task@_here_
 
 name: gear
 object: Gear          # identifier in the knowledge graph
-area: [-0.03, 0.03, -0.03, 0.03]
-lift_height: 0.10
-move_distance: 0.10

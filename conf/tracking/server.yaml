@@ -5,4 +5,3 @@ defaults:
   - /schema/tracking@_here_
 
 uri: http://127.0.0.1:5000
-experiment: kgad

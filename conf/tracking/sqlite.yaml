@@ -1,7 +1,4 @@
-# MLflow over a SQLite file in the working directory (MLflow 3 refuses the plain file store).
-# For several machines point uri at a tracking server: tracking.uri=http://host:5000
+# MLflow over a SQLite file in the working directory (TrackingConfig's default; MLflow 3 refuses the
+# plain file store). For several machines point uri at a tracking server: tracking=server.
 defaults:
   - /schema/tracking@_here_
-
-uri: sqlite:///mlflow.db
-experiment: kgad

@@ -31,6 +31,7 @@ from kgad.algos.collect import (
 )
 from kgad.algos.hyperparams import PPOConfig
 from kgad.algos.normalize import ObsNorm
+from kgad.tracking.contract import RUN
 
 
 @dataclass
@@ -54,17 +55,17 @@ class TrainResult:
         reward; the mean return and the success rate of the episodes that ended in it)."""
         self.frames += data.numel()
         self.physics_time += clock.batch(data)
-        self.add("train/step_reward", self.frames, data["next", "reward"].mean().item())
+        self.add(RUN.step_reward, self.frames, data["next", "reward"].mean().item())
         done = data["next", "done"].squeeze(-1)
         if done.any():
-            self.add("train/episode_return", self.frames, data["next", "episode_reward"][done].mean().item())
+            self.add(RUN.episode_return, self.frames, data["next", "episode_reward"][done].mean().item())
             if SUCCESS_KEY in data["next"].keys():
-                self.add("train/success_rate", self.frames, data["next", SUCCESS_KEY][done].float().mean().item())
+                self.add(RUN.train_success_rate, self.frames, data["next", SUCCESS_KEY][done].float().mean().item())
 
     def record_stats(self, stats: dict[str, float]) -> None:
         """Add a batch's loss statistics as ``train/<name>`` curves."""
         for key, value in stats.items():
-            self.add(f"train/{key}", self.frames, value)
+            self.add(RUN.train(key), self.frames, value)
 
     def end_batch(
         self, stats: dict[str, float], collected: float, on_batch: Callable[[TrainResult], None] | None,
@@ -84,7 +85,7 @@ class TrainResult:
 
     def show_progress(self, label: str, total_frames: int, elapsed: float) -> None:
         """One progress line on stderr, rewritten in place."""
-        ret = self.curves.get("train/episode_return", [(0, float("nan"))])[-1][1]
+        ret = self.curves.get(RUN.episode_return, [(0, float("nan"))])[-1][1]
         print(f"\r[train {label}] {self.frames:>7d}/{total_frames} frames  episode return {ret:8.2f}  "
               f"{elapsed:6.1f} s", end="", file=sys.stderr, flush=True)
 

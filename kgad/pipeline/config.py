@@ -24,7 +24,7 @@ from kgad.envs.task import TaskThresholds
 from kgad.tracking.uri import DEFAULT_URI, StoreError, check_tracking_uri
 
 #: The repository's ``conf/`` folder, found from the package so ``python -m kgad.run`` works anywhere.
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
 @dataclass
@@ -255,6 +255,25 @@ def typed(cfg: DictConfig) -> Config:
     if not isinstance(obj, Config):
         raise TypeError(f"expected the root config (schema Config), got {type(obj).__name__}")
     return obj
+
+
+def compose_dict(*overrides: str, conf_dir: Path = CONF_DIR) -> DictConfig:
+    """The root config composed from ``conf_dir`` with ``overrides``, outside a Hydra app (tools, tests)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
+            return compose(config_name="config", overrides=list(overrides))
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def compose_config(*overrides: str) -> Config:
+    """The typed root config of ``overrides`` (:func:`compose_dict`, then :func:`typed`)."""
+    return typed(compose_dict(*overrides))
 
 
 def as_container(cfg: Config) -> dict[str, Any]:

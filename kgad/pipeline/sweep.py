@@ -33,8 +33,6 @@ from kgad.tracking.contract import RUN
 PARENT_FILE = "kgad_sweep_run.txt"
 #: The file in a sweep's folder that says a signal is stopping it (:func:`stopping`).
 STOP_FILE = "kgad_sweep_stopping.txt"
-#: The parent run's metric with one point per cell skipped by resume (its step: the job number).
-SKIPPED_METRIC = "sweep/skipped_cell"
 
 
 def sweep_cells(config: DictConfig) -> list[list[str]]:
@@ -97,11 +95,11 @@ class SweepRun(Callback):
         refuse_bad_cells(cells, config.hydra.job.config_name, uri)
         client, exp_id = store.open_experiment(uri, experiment)
         run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
-            RUN.sweep: "true", "sweep_dir": str(Path(config.hydra.sweep.dir).resolve()),
-            "overrides": " ".join(config.hydra.overrides.task), RUN.sweep_cells: str(len(cells)),
+            RUN.sweep: "true", RUN.sweep_dir: str(Path(config.hydra.sweep.dir).resolve()),
+            RUN.sweep_overrides: " ".join(config.hydra.overrides.task), RUN.sweep_cells: str(len(cells)),
         })
-        client.log_text(run.info.run_id, "\n".join(" ".join(c) for c in cells) + "\n", "cells.txt")
-        client.log_text(run.info.run_id, OmegaConf.to_yaml(config.hydra.sweeper), "sweeper.yaml")
+        client.log_text(run.info.run_id, "\n".join(" ".join(c) for c in cells) + "\n", RUN.sweep_cells_file)
+        client.log_text(run.info.run_id, OmegaConf.to_yaml(config.hydra.sweeper), RUN.sweeper_file)
         sweep_dir = Path(config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         (sweep_dir / PARENT_FILE).write_text(run.info.run_id + "\n")
@@ -296,13 +294,13 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
                                   max_results=50_000)
     status = [c.info.status for c in children]
     ended = sum(s in ("FINISHED", "FAILED", "KILLED") for s in status)
-    skipped = len({m.step for m in client.get_metric_history(parent, SKIPPED_METRIC)})
+    skipped = len({m.step for m in client.get_metric_history(parent, RUN.sweep_skipped)})
     done = min(total, ended + skipped)
     elapsed = time.time() - run.info.start_time / 1000
     eta = elapsed / done * (total - done) if done else float("nan")
     client.log_batch(parent, metrics=[
-        _metric("sweep/done", done), _metric("sweep/finished", status.count("FINISHED")),
-        _metric("sweep/failed", status.count("FAILED") + status.count("KILLED")), _metric("sweep/total", total),
+        _metric(RUN.sweep_done, done), _metric(RUN.sweep_finished, status.count("FINISHED")),
+        _metric(RUN.sweep_failed, status.count("FAILED") + status.count("KILLED")), _metric(RUN.sweep_total, total),
     ])
     eta_text = f", ETA {eta / 60:.1f} min" if done and done < total else ""
     print(f"sweep{' ended' if final else ''}: {done}/{total} cells done ({status.count('FINISHED')} finished now, {skipped} skipped as "
@@ -320,7 +318,7 @@ def count_skipped(sweep_dir: str | Path, uri: str, job: int) -> None:
     found = _parent(sweep_dir, uri)
     if found is not None:
         client, parent, _ = found
-        client.log_batch(parent, metrics=[_metric(SKIPPED_METRIC, 1.0, step=job)])
+        client.log_batch(parent, metrics=[_metric(RUN.sweep_skipped, 1.0, step=job)])
 
 
 def end_parent(sweep_dir: str | Path, uri: str, status: str) -> None:

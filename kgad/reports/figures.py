@@ -9,15 +9,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from kgad.tracking.contract import RUN  # noqa: E402
+
 
 def reward_curve(curves: dict[str, list[tuple[int, float]]], path: Path, title: str) -> Path:
     """Learning curves of a cell against frames: the episode return, the mean step reward, and the
     success rate of the episodes that ended in training beside that of the periodic evaluations."""
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
     panels = (
-        (axes[0], (("train/episode_return", "training episodes"),), "episode return"),
-        (axes[1], (("train/step_reward", "training steps"),), "mean step reward"),
-        (axes[2], (("train/success_rate", "training episodes"), ("eval/success_rate", "evaluation")), "success rate"),
+        (axes[0], ((RUN.episode_return, "training episodes"),), "episode return"),
+        (axes[1], ((RUN.step_reward, "training steps"),), "mean step reward"),
+        (axes[2], ((RUN.train_success_rate, "training episodes"), (RUN.success_rate, "evaluation")), "success rate"),
     )
     for ax, series, label in panels:
         for key, name in series:

@@ -48,10 +48,10 @@ COLUMNS: dict[str, str] = {
     RUN.base(RUN.success_rate): "base success",
     RUN.base(RUN.grasp_reward): "base grasp reward",
     ADDED: "learner − base",
-    "time/cell_s": "cell s",
-    "time/train_s": "train s",
-    "time/learn_s": "learn s",
-    "time/eval_s": "eval s",
+    RUN.time_cell: "cell s",
+    RUN.time_train: "train s",
+    RUN.time_learn: "learn s",
+    RUN.time_eval: "eval s",
 }
 
 

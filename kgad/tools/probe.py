@@ -29,19 +29,13 @@ PROBE_STEPS = 200
 
 def probe(overrides: list[str]) -> dict[str, Any]:
     """Run the scripted grasp for the config given by ``overrides``; return the report."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
     from kgad.envs.reward import DESIGN_TERMS, TASK_TERMS
     from kgad.envs.scripted import ScriptedGrasp
-    from kgad.pipeline.config import CONF_DIR, register_configs, typed
+    from kgad.pipeline.config import compose_config
     from kgad.pipeline.envs import EVAL, grasp_env_factory, grasp_strategy_of
     from kgad.pipeline.resolve import resolve_cell, violations
 
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = typed(compose(config_name="config", overrides=[f"budget.max_episode_steps={PROBE_STEPS}", *overrides]))
+    cfg = compose_config(f"budget.max_episode_steps={PROBE_STEPS}", *overrides)
     res = resolve_cell(cfg, strict=False)
     env = grasp_env_factory(cfg, res, EVAL)()
     try:

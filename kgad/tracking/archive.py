@@ -40,7 +40,7 @@ ARCHIVED_ID = "kgad.archived_id"
 #: The largest text artifact a bundle carries (bytes); larger ones are named, not carried.
 MAX_TEXT_ARTIFACT = 256 * 1024
 #: Where the bundles of the README's experiments live.
-BUNDLE_DIR = Path(__file__).resolve().parent.parent / "experiments" / "runs"
+BUNDLE_DIR = Path(__file__).resolve().parents[2] / "experiments" / "runs"
 _TEXT_SUFFIXES = (".yaml", ".yml", ".json", ".txt", ".csv", ".md")
 _BATCH = 1000  # MLflow's most metrics per log_batch call (and 100 params)
 

@@ -22,12 +22,10 @@ import tempfile
 import time
 from typing import Any
 
-from hydra import compose, initialize_config_dir
-
 from kgad.envs.scripted import ScriptedGrasp
 from kgad.facts import GraspStrategy
 from kgad.pipeline.cell import run_cell
-from kgad.pipeline.config import CONF_DIR, Config, register_configs, typed
+from kgad.pipeline.config import Config, compose_config
 from kgad.pipeline.envs import grasp_env_factory, grasp_strategy_of
 from kgad.pipeline.resolve import resolve_cell
 
@@ -80,17 +78,12 @@ def time_env_step(make_env, strategy: GraspStrategy, steps: int = ENV_STEPS, see
 
 
 def _compose(argv: list[str], tmp: str) -> Config:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return typed(compose(
-            config_name="config",
-            overrides=["budget=quick", f"tracking.uri=sqlite:///{tmp}/bench.db", "tracking.experiment=bench", *argv],
-        ))
+    return compose_config("budget=quick", f"tracking.uri=sqlite:///{tmp}/bench.db", "tracking.experiment=bench", *argv)
 
 
 def main(argv: list[str]) -> dict[str, Any]:
     env_only = "--env-only" in argv
     argv = [a for a in argv if a != "--env-only"]
-    register_configs()
     report: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="kgad-bench-") as tmp:
         cfg = _compose(argv, tmp)

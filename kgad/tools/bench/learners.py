@@ -26,18 +26,15 @@ import tempfile
 import time
 from typing import Any
 
-from hydra import compose, initialize_config_dir
-
 from kgad.algos import LEARNERS, train
 from kgad.algos.runtime import torch_threads
-from kgad.pipeline.config import CONF_DIR, Config, register_configs, typed
+from kgad.pipeline.config import Config, compose_config
 from kgad.pipeline.envs import TRAIN, make_env_factory
 from kgad.pipeline.resolve import resolve_cell
 
 
 def _cfg(overrides: list[str], tmp: str) -> Config:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return typed(compose(config_name="config", overrides=[f"tracking.uri=sqlite:///{tmp}/b.db", *overrides]))
+    return compose_config(f"tracking.uri=sqlite:///{tmp}/b.db", *overrides)
 
 
 def sb3_ppo(make_env, algo: dict[str, Any], frames: int, batch: int, n_envs: int, seed: int) -> dict[str, Any]:
@@ -70,7 +67,6 @@ def main(argv: list[str]) -> dict[str, Any]:
                         help="PPO frames per run (default: a paper cell's 40 batches of 1024)")
     parser.add_argument("--off-policy-frames", type=int, default=2048)
     args, overrides = parser.parse_known_args(argv)
-    register_configs()
     report: dict[str, Any] = {"learners": {}}
     with tempfile.TemporaryDirectory(prefix="kgad-bench-") as tmp:
         cfg = _cfg(["task=cube", *overrides], tmp)
