@@ -16,6 +16,31 @@ PARAMETERS: tuple[str, ...] = ("length", "force", "friction", "stroke")
 UNITS: dict[str, str] = {"length": "m", "force": "N", "friction": "1", "stroke": "m"}
 
 
+class DesignError(ValueError):
+    """A design value that cannot be: outside its feasible range, an empty range, a bin that does not exist."""
+
+
+def check_value(name: str, value: object) -> None:
+    """Refuse a design value that is not a positive finite number (``design.<name>``, SI units)."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or not value > 0:
+        raise ValueError(f"design.{name}={value!r} is not allowed: it must be a positive finite number in SI units")
+
+
+def check_bin(n_bins: int, index: int | None) -> None:
+    """Refuse a bin that the parameter's ``n_bins`` equal bins do not have (``index`` None: only ``n_bins``)."""
+    if n_bins < 1:
+        raise DesignError(f"parameter.n_bins={n_bins} is not allowed: it must be at least 1")
+    if index is not None and not 0 <= index < n_bins:
+        raise DesignError(f"parameter.bin={index} is not allowed: it must be in [0, {n_bins - 1}] "
+                          f"(bins 0..{n_bins - 1} of parameter.n_bins={n_bins}) or null")
+
+
+def bin_centre(lower: float, upper: float, n_bins: int, index: int) -> float:
+    """Centre of bin ``index`` of ``n_bins`` equal bins over [lower, upper]."""
+    check_bin(n_bins, index)
+    return lower + (index + 0.5) * (upper - lower) / n_bins
+
+
 @dataclass(frozen=True)
 class Design:
     """One gripper design.
@@ -42,9 +67,7 @@ class Design:
 
     def __post_init__(self) -> None:
         for name in (*PARAMETERS, "finger_width", "finger_thickness", "finger_density"):
-            value = getattr(self, name)
-            if not isinstance(value, int | float) or not math.isfinite(value) or not value > 0:
-                raise ValueError(f"design.{name}={value!r} is not allowed: it must be a positive finite number")
+            check_value(name, getattr(self, name))
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)

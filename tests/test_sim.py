@@ -10,7 +10,8 @@ from kgad import kg
 from kgad.design import Design
 from kgad.facts import ObjectSpec
 from kgad.sim import frames
-from kgad.sim.bullet import ARMS, SceneObject, Sim, add_table, gripper_geometry, make_robot
+from kgad.sim.bodies import SceneObject, add_table
+from kgad.sim.client import Sim
 from kgad.sim.objects import (
     box_inertia,
     cylinder_inertia,
@@ -19,6 +20,8 @@ from kgad.sim.objects import (
     object_urdf,
     yaw_error,
 )
+from kgad.sim.robots import ARMS, make_robot
+from kgad.sim.urdf import gripper_geometry
 
 FACTS = kg.gripper_facts(kg.load_graph(), "cube")
 

@@ -5,7 +5,7 @@ The design's two-finger translational gripper points down, carried either by a K
 gripper alone, driven by a world constraint; same contacts, no arm dynamics, faster). At wrist
 yaw 0 the jaws close along world y. The object (from the :class:`~kgad.design.ObjectSpec`, any
 of the shapes of :mod:`kgad.sim.objects`) rests on a table whose top is at
-:data:`kgad.sim.bullet.TABLE_TOP`, at a random position inside ``area`` around the nominal
+:data:`kgad.sim.scene.TABLE_TOP`, at a random position inside ``area`` around the nominal
 position ``(0.55, 0.0)`` and a random yaw in ``[-yaw_range, yaw_range]``. At reset the robot is
 put (by state resets, no simulation) in the pre-grasp pose: TCP above the centre of the area
 with the fingertips :data:`PREGRASP_MARGIN` above the object's top, wrist yaw 0, fingers open;
@@ -13,10 +13,10 @@ the env checks that no part of the gripper touches the object then (else it rais
 
 Nothing here depends on the design except the gripper itself: where the TCP goes (the grasp
 height included) is the policy's choice. The palm collides with the object's top and the
-fingertips with the table; each finger is compliant (:mod:`kgad.sim.bullet`) and closes at the
+fingertips with the table; each finger is compliant (:mod:`kgad.sim.robots`) and closes at the
 gripper's closing speed.
 
-The env is composed the panda-gym way: the robot (:func:`kgad.sim.bullet.make_robot`, the
+The env is composed the panda-gym way: the robot (:func:`kgad.sim.robots.make_robot`, the
 gripper on the KUKA or floating), the task (:class:`kgad.envs.task.GraspTask`: scene, episode
 state, events, success, damage) and the reward (:mod:`kgad.envs.reward`).
 
@@ -91,11 +91,20 @@ from kgad.envs.reward import (
     zero_terms,
 )
 from kgad.envs.success import SuccessConfig
-from kgad.envs.task import Events, GraspTask, TaskThresholds
+from kgad.envs.task import (
+    AREA,
+    LIFT_HEIGHT,
+    MAX_EPISODE_STEPS,
+    MOVE_DISTANCE,
+    Events,
+    GraspTask,
+    TaskThresholds,
+)
 from kgad.facts import GripperFacts, ObjectSpec
 from kgad.sim import frames
-from kgad.sim.bullet import Sim, make_robot
+from kgad.sim.client import Sim
 from kgad.sim.objects import wrap_angle
+from kgad.sim.robots import make_robot
 from kgad.sim.scene import TABLE_TOP
 
 #: Fingertips above the object's top in the pre-grasp pose [m].
@@ -146,10 +155,10 @@ class GraspEnv(gym.Env):
         reward: RewardConfig | None = None,
         thresholds: TaskThresholds | None = None,
         success: SuccessConfig | None = None,
-        area: tuple[float, float, float, float] = (-0.03, 0.03, -0.03, 0.03),
-        lift_height: float = 0.10,
-        move_distance: float = 0.10,
-        max_episode_steps: int = 100,
+        area: tuple[float, float, float, float] = AREA,
+        lift_height: float = LIFT_HEIGHT,
+        move_distance: float = MOVE_DISTANCE,
+        max_episode_steps: int = MAX_EPISODE_STEPS,
         render_mode: str | None = None,
         yaw_range: float = 0.15,
         arm: str = "kuka",

@@ -30,10 +30,17 @@ from kgad.sim.objects import jaw_alignment, yaw_error
 from kgad.sim.scene import TABLE_TOP, on_table
 
 if TYPE_CHECKING:  # the physics engine loads only when a task builds its scene
-    from kgad.sim.bullet import Sim
+    from kgad.sim.client import Sim
 
 #: Nominal object position (x, y) on the table [m].
 NOMINAL_XY = (0.55, 0.0)
+#: The task's geometry unless a config says otherwise (paper section 2.1.1): the object's initial
+#: area as offsets from NOMINAL_XY (x_min, x_max, y_min, y_max), the lift, the move along +x [m].
+AREA: tuple[float, float, float, float] = (-0.03, 0.03, -0.03, 0.03)
+LIFT_HEIGHT = 0.10
+MOVE_DISTANCE = 0.10
+#: Control steps (20 Hz) before a grasp attempt is truncated, unless a config says otherwise.
+MAX_EPISODE_STEPS = 100
 #: Control steps without any finger contact after which a lifted object counts as dropped.
 DROP_STEPS = 3
 
@@ -214,7 +221,7 @@ class GraspTask:
         self.move_distance = float(move_distance)
         self.yaw_range = float(yaw_range)
         self.approach_yaw_weight = float(approach_yaw_weight)
-        from kgad.sim.bullet import SceneObject, add_table
+        from kgad.sim.bodies import SceneObject, add_table
 
         self.table = add_table(sim)
         self.object = SceneObject(sim, spec)

@@ -10,6 +10,8 @@ from __future__ import annotations
 import enum
 import math
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,10 +20,11 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig, check_workers
+from kgad.design import PARAMETERS, check_bin, check_value
 from kgad.envs.reward import RewardConfig
 from kgad.envs.success import SuccessConfig
-from kgad.envs.task import TaskThresholds
-from kgad.tracking.uri import DEFAULT_URI, StoreError, check_tracking_uri
+from kgad.envs.task import AREA, LIFT_HEIGHT, MAX_EPISODE_STEPS, MOVE_DISTANCE, TaskThresholds
+from kgad.tracking.uri import DEFAULT_URI, check_tracking_uri
 
 #: The repository's ``conf/`` folder, found from the package so ``python -m kgad.run`` works anywhere.
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
@@ -34,9 +37,9 @@ class TaskConfig:
     name: str = MISSING  #: task name, as typed on the command line (egg, cube, gear).
     object: str = MISSING  #: the object's identifier in the knowledge graph (local name, e.g. Cube).
     #: initial placement area of the object, offsets from the nominal spot [m]: [x_min, x_max, y_min, y_max].
-    area: list[float] = field(default_factory=lambda: [-0.03, 0.03, -0.03, 0.03])
-    lift_height: float = 0.10  #: vertical lift before the move [m].
-    move_distance: float = 0.10  #: horizontal move along the robot's forward (+x) direction [m].
+    area: list[float] = field(default_factory=lambda: list(AREA))
+    lift_height: float = LIFT_HEIGHT  #: vertical lift before the move [m].
+    move_distance: float = MOVE_DISTANCE  #: horizontal move along the robot's forward (+x) direction [m].
     #: event thresholds and design-check facts (schema: kgad.envs.task.TaskThresholds).
     thresholds: Any = MISSING
 
@@ -103,9 +106,8 @@ class KGPriorConfig:
     #: controller that the policy corrects (kgad.envs.residual), in training and evaluation.
     action_prior: bool = MISSING
     #: the policy's correction is this fraction of the full action, added to the base
-    #: controller's (in (0, 1]; below 1 the correction cannot reverse the grip command). Ours,
-    #: not the paper's: 0.1 (1 mm and 0.01 rad per step at most); at 0.3 the exploration noise
-    #: alone made the egg's gentle grasp fail in most training episodes.
+    #: controller's (in (0, 1]; below 1 the correction cannot reverse the grip command). Ours, not
+    #: the paper's: small (1 mm and 0.01 rad per step at most) so exploration keeps a gentle grasp.
     residual_scale: float = 0.1
     graph: str | None = None  #: a Turtle file or folder; null for the shipped graph.
     #: use the graph's recorded design experience (only that of the cell's algorithm whose runs
@@ -118,12 +120,12 @@ class KGPriorConfig:
 class BudgetConfig:
     """How much a cell trains and evaluates."""
 
-    name: str = MISSING  #: smoke, quick or paper.
+    name: str = MISSING  #: smoke, quick, paper or long.
     total_frames: int = MISSING  #: environment steps of training.
     frames_per_batch: int = MISSING  #: environment steps per PPO update.
     eval_episodes: int = MISSING  #: evaluation episodes (the paper's 10).
     eval_grasps: int = MISSING  #: grasps per evaluation episode, summed into its reward (the paper's 200).
-    max_episode_steps: int = 100  #: control steps (20 Hz) before a grasp attempt is truncated.
+    max_episode_steps: int = MAX_EPISODE_STEPS  #: control steps (20 Hz) before a grasp attempt is truncated.
     #: processes that run the evaluation's grasp attempts (each attempt has its own seed, so the
     #: result does not depend on it); used only with >= 100 attempts per worker, else 1.
     eval_workers: int = 2
@@ -210,6 +212,15 @@ def _positive_ints(prefix: str, obj: object, names: tuple[str, ...], least: int 
             raise _refuse(f"{prefix}.{name}", value, f"it must be an integer >= {least}")
 
 
+@contextmanager
+def _keyed() -> Iterator[None]:
+    """A lower layer's own check (its message names the config key) as a :class:`ConfigError`."""
+    try:
+        yield
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
+
+
 def check(cfg: Config) -> None:
     """Refuse a config value that cannot work, naming its key (:class:`ConfigError`); what needs
     the graph (a value outside its feasible range) is checked when the cell's design is resolved."""
@@ -220,31 +231,25 @@ def check(cfg: Config) -> None:
     if b.total_frames < b.frames_per_batch:
         raise _refuse("budget.total_frames", b.total_frames,
                       f"it must be at least budget.frames_per_batch={b.frames_per_batch} (one batch, one update)")
-    try:  # the learners' own check, which names the budget's keys
+    with _keyed():
         check_workers(b.frames_per_batch, b.train_workers)
-    except ValueError as err:
-        raise ConfigError(str(err)) from None
     if not 0 <= cfg.seed < SEED_LIMIT:
         raise _refuse("seed", cfg.seed, f"it must be an integer in [0, {SEED_LIMIT})")
     prm = cfg.parameter
-    _positive_ints("parameter", prm, ("n_bins",))
-    if prm.bin is not None and not 0 <= prm.bin < prm.n_bins:
-        raise _refuse("parameter.bin", prm.bin, f"it must be in [0, {prm.n_bins - 1}] (parameter.n_bins={prm.n_bins}) or null")
+    with _keyed():
+        check_bin(prm.n_bins, prm.bin)
+        for name in PARAMETERS:
+            if (value := getattr(cfg.design, name)) is not None:
+                check_value(name, value)
     if prm.value is not None and not math.isfinite(prm.value):  # a range check needs the graph: resolve_design
         raise _refuse(f"parameter.value (design.{prm.name})", prm.value, "it must be a finite number in SI units")
-    for name in ("length", "force", "friction", "stroke"):
-        value = getattr(cfg.design, name)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise _refuse(f"design.{name}", value, "it must be a positive finite number in SI units, or null")
     if not 0.0 < cfg.kg_prior.residual_scale <= 1.0:
         raise _refuse("kg_prior.residual_scale", cfg.kg_prior.residual_scale, "it must be in (0, 1]")
     if cfg.kg_prior.graph is not None and not Path(cfg.kg_prior.graph).exists():
         raise _refuse("kg_prior.graph", cfg.kg_prior.graph,
                       "it names no file or folder (a Turtle file, a folder of them, or null for the shipped graph)")
-    try:
+    with _keyed():
         check_tracking_uri(cfg.tracking.uri)
-    except StoreError as err:
-        raise ConfigError(str(err)) from None
 
 
 def typed(cfg: DictConfig) -> Config:

@@ -18,15 +18,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from kgad import kg
-from kgad.design import PARAMETERS, Bound, Design
+from kgad.design import PARAMETERS, Bound, Design, DesignError, bin_centre
 from kgad.facts import GripperFacts, ObjectSpec
 
 if TYPE_CHECKING:
     from kgad.pipeline.config import Config
-
-
-class DesignError(ValueError):
-    """A requested design value lies outside its feasible range (or the range is empty)."""
 
 
 @dataclass(frozen=True)
@@ -49,16 +45,6 @@ class Resolution:
             "gripper_facts": self.facts.as_dict(),
             "bounds": {name: b.as_dict() for name, b in self.bounds.items()},
         }
-
-
-def bin_centre(lower: float, upper: float, n_bins: int, index: int) -> float:
-    """Centre of bin ``index`` of ``n_bins`` equal bins over [lower, upper]."""
-    if n_bins < 1:
-        raise DesignError(f"parameter.n_bins={n_bins} is not allowed: it must be at least 1")
-    if not 0 <= index < n_bins:
-        raise DesignError(f"parameter.bin={index} is not allowed: it must lie in 0..{n_bins - 1} (n_bins={n_bins})")
-    width = (upper - lower) / n_bins
-    return lower + (index + 0.5) * width
 
 
 def generic_bounds(generic: Mapping[str, Mapping[str, float]], design: Design) -> dict[str, Bound]:

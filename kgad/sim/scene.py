@@ -1,6 +1,6 @@
 """The scene's fixed geometry, in pure Python (no pybullet): where the table is.
 
-:mod:`kgad.sim.bullet` builds the table from these numbers; the task and the scripted grasp read
+:mod:`kgad.sim.bodies` builds the table from these numbers; the task and the scripted grasp read
 them without importing the physics engine.
 """
 

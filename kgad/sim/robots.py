@@ -1,12 +1,8 @@
-"""PyBullet backend: the simulation, the robot carrying the design's gripper, and the scene.
-
-This is the only module of kgad that imports pybullet. Each :class:`Sim` owns its own
-``BulletClient`` (DIRECT, or GUI for ``render_mode="human"``), so several environments live side
-by side in one process.
+"""The robots carrying the design's gripper, one interface: the KUKA arm and the floating gripper.
 
 Frames: the robot base is at the origin, +x is the robot's forward direction, z up. The table
-top lies at :data:`TABLE_TOP`. The gripper points down; at wrist yaw 0 its jaws close along world
-y, and the wrist yaw turns the jaw axis about world z.
+top lies at :data:`kgad.sim.scene.TABLE_TOP`. The gripper points down; at wrist yaw 0 its jaws
+close along world y, and the wrist yaw turns the jaw axis about world z.
 
 Robots (:func:`make_robot`), one interface:
 
@@ -21,8 +17,8 @@ In both the two prismatic fingers are coupled by a gear constraint (ratio -1 on 
 values, the bidirectional screw of the paper's figure 2c), so the clamping centre stays fixed,
 and each finger's motor is limited to ``design.force / 2``: the sum of both jaws' normal forces
 when squeezing an object is ``design.force``. The fingers close and open at the gripper's
-``closing_speed`` (:class:`~kgad.design.GripperFacts`). Finger masses and inertias follow from
-the geometry and ``design.finger_density``.
+``closing_speed`` (:class:`~kgad.facts.GripperFacts`). Finger masses and inertias follow from
+the geometry and ``design.finger_density`` (:mod:`kgad.sim.urdf`).
 
 Finger compliance: a finger bends like a cantilever, k = 3 E I / L^3, in series with its pad
 (:func:`kgad.mechanics.finger_stiffness`). A bending joint would be an explicit spring whose
@@ -37,85 +33,26 @@ deflection (:attr:`_Robot.tip_deflection`), critically damped with the finger's 
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import math
 import os
-import shutil
-import sys
 import tempfile
-import time
-from collections.abc import Callable, Iterator
-from pathlib import Path
-from string import Template
 
 import numpy as np
 
-from kgad import mechanics
 from kgad.design import Design
-from kgad.facts import GripperFacts, ObjectSpec
-from kgad.mechanics import G, cantilever_stiffness, finger_stiffness
+from kgad.facts import GripperFacts
+from kgad.mechanics import cantilever_stiffness, finger_stiffness
 from kgad.sim import frames
-from kgad.sim.objects import box_inertia, object_urdf, urdf_dir
-from kgad.sim.scene import TABLE_CENTER, TABLE_HALF_EXTENTS, TABLE_TOP, on_table
+from kgad.sim.client import Sim, pybullet
+from kgad.sim.urdf import gripper_geometry, gripper_urdf, robot_urdf
 
-
-@contextlib.contextmanager
-def _silenced() -> Iterator[None]:
-    """Send what C code writes on file descriptors 1 and 2 to /dev/null (PyBullet prints its build
-    time on import and ``argv[0]=`` on connect, which is noise on a user's terminal)."""
-    for stream in (sys.stdout, sys.stderr):
-        stream.flush()
-    saved = (os.dup(1), os.dup(2))
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        os.dup2(null, 2)
-        yield
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, null):
-            os.close(fd)
-
-
-with _silenced():
-    import pybullet
-import pybullet_data  # noqa: E402
-from pybullet_utils.bullet_client import BulletClient  # noqa: E402
-
-#: Physics step [s].
-TIMESTEP = 1.0 / 240.0
-#: Table-object friction coefficient (the object's own coefficient is 1.0, see :class:`SceneObject`).
-TABLE_FRICTION = 0.5
-#: Friction of the object itself: PyBullet multiplies the two bodies' coefficients of a contact,
-#: so with 1.0 here the pad-object coefficient is exactly ``design.friction``.
-OBJECT_FRICTION = 1.0
-
-#: Flange offset of the KUKA link 7 frame (where the gripper palm is mounted) [m].
-FLANGE_Z = 0.045
-#: Palm thickness [m].
-PALM_THICKNESS = 0.02
-#: Palm mass [kg]: fixed (a housing with the screw drive; it does not scale with the fingers).
-PALM_MASS = 0.25
-#: Lightest finger link [kg] (keeps tiny fingers numerically well-conditioned).
-MIN_FINGER_MASS = 0.005
-#: Height of the TCP above the fingertips [m] (or half the finger length if that is smaller).
-TCP_ABOVE_TIP = 0.01
-#: The pad ends this far above the fingertip, so the tip itself is the rigid finger [m].
-PAD_TIP_GAP = 0.002
-#: Density of the elastomer pads [kg/m^3] (rubbers and polyurethanes are 0.9-1.3 t/m^3).
-PAD_DENSITY = 1100.0
 #: A rest pose of the arm with the elbow up, used as the IK seed and the null-space rest pose.
 ARM_REST = (0.0, 0.55, 0.0, -1.45, 0.0, 1.15, 0.0)
 #: The robot kinds :func:`make_robot` builds.
 ARMS: tuple[str, ...] = ("kuka", "floating")
 #: Largest force of the floating gripper's world constraint [N].
 FLOATING_MAX_FORCE = 200.0
-#: Constraint-solver iterations per step. PyBullet's default 50 leaves the coupled finger motors
-#: short of their force limit when squeezing a heavy object (about 70% of F for the 1.5 kg cube);
-#: 100 lets them saturate, so the clamping force is F.
-SOLVER_ITERATIONS = 100
 #: Largest force of the finger coupling constraint [N].
 COUPLING_MAX_FORCE = 1000.0
 #: PyBullet IK iterations of :meth:`KukaArm.ik` (reset poses and callers that need an absolute solve).
@@ -128,111 +65,7 @@ NULL_SPACE_GAIN = 0.1
 #: velocity motor saturates at its force limit F/2 against the blocked fingers.
 HOLD_SPEED = 1.0
 
-__all__ = [
-    "ARMS",
-    "TABLE_TOP",
-    "TIMESTEP",
-    "FloatingGripper",
-    "KukaArm",
-    "SceneObject",
-    "Sim",
-    "add_table",
-    "gripper_geometry",
-    "gripper_urdf",
-    "make_robot",
-    "on_table",
-    "robot_urdf",
-    "urdf_dir",
-]
-
-
-def _template() -> Template:
-    path = urdf_dir() / "gripper.urdf.in"
-    if not path.is_file():
-        raise FileNotFoundError(f"gripper URDF template is missing: expected it at {path}")
-    return Template(path.read_text())
-
-
-def gripper_geometry(design: Design, pad_thickness: float) -> dict[str, float]:
-    """Derived dimensions of the gripper [m, kg] (in the palm frame, z from flange toward tips)."""
-    h, x_w, length, stroke = design.finger_thickness, design.finger_width, design.length, design.stroke
-    palm_x = max(x_w, 0.04)
-    palm_y = stroke + 2.0 * (h + pad_thickness) + 0.01
-    finger_mass = max(mechanics.finger_mass(design.finger_density, length, x_w, h), MIN_FINGER_MASS)
-    tcp_above_tip = min(TCP_ABOVE_TIP, 0.5 * length)
-    pad_length = max(length - PAD_TIP_GAP, 0.5 * length)
-    return {
-        "pad_thickness": pad_thickness,
-        "pad_length": pad_length,
-        "pad_tip_gap": length - pad_length,
-        "pad_cy": 0.5 * pad_thickness,
-        "pad_cz": 0.5 * pad_length,
-        "pad_mass": max(PAD_DENSITY * pad_length * x_w * pad_thickness, 1e-4),
-        "palm_x": palm_x,
-        "palm_y": palm_y,
-        "palm_z": PALM_THICKNESS,
-        "palm_cz": 0.5 * PALM_THICKNESS,
-        "palm_mass": PALM_MASS,
-        "finger_mass": finger_mass,
-        "finger_cy": pad_thickness + 0.5 * h,
-        "finger_cz": 0.5 * length,
-        "half_stroke": 0.5 * stroke,
-        "tcp_above_tip": tcp_above_tip,
-        "tcp_z": PALM_THICKNESS + length - tcp_above_tip,
-        # flange to TCP along the gripper axis
-        "flange_to_tcp": FLANGE_Z + PALM_THICKNESS + length - tcp_above_tip,
-    }
-
-
-def gripper_urdf(design: Design, pad_thickness: float) -> str:
-    """The gripper URDF text (a standalone ``<robot>``) filled from the template."""
-    g = gripper_geometry(design, pad_thickness)
-    pi = box_inertia(g["palm_mass"], g["palm_x"], g["palm_y"], g["palm_z"])
-    fi = box_inertia(g["finger_mass"], design.finger_width, design.finger_thickness, design.length)
-    di = box_inertia(g["pad_mass"], design.finger_width, pad_thickness, g["pad_length"])
-    values = {
-        **{k: f"{v:.9g}" for k, v in g.items()},
-        "length": f"{design.length:.9g}",
-        "force": f"{design.force:.9g}",
-        "friction": f"{design.friction:.9g}",
-        "stroke": f"{design.stroke:.9g}",
-        "finger_width": f"{design.finger_width:.9g}",
-        "finger_thickness": f"{design.finger_thickness:.9g}",
-        "finger_density": f"{design.finger_density:.9g}",
-        "finger_force": f"{0.5 * design.force:.9g}",
-        "finger_velocity": "1.0",
-        "palm_ixx": f"{pi[0]:.9g}",
-        "palm_iyy": f"{pi[1]:.9g}",
-        "palm_izz": f"{pi[2]:.9g}",
-        "finger_ixx": f"{fi[0]:.9g}",
-        "finger_iyy": f"{fi[1]:.9g}",
-        "finger_izz": f"{fi[2]:.9g}",
-        "pad_ixx": f"{di[0]:.9g}",
-        "pad_iyy": f"{di[1]:.9g}",
-        "pad_izz": f"{di[2]:.9g}",
-    }
-    return _template().substitute(values)
-
-
-def robot_urdf(design: Design, pad_thickness: float, visuals: bool = True) -> str:
-    """One URDF: the pybullet_data KUKA iiwa (mesh paths made absolute) with the gripper fixed to
-    ``lbr_iiwa_link_7`` at the flange. Loaded as one rigid multibody (no constraint drift)."""
-    kuka_dir = Path(pybullet_data.getDataPath()) / "kuka_iiwa"
-    kuka = (kuka_dir / "model.urdf").read_text()
-    kuka = kuka.replace('filename="meshes/', f'filename="{kuka_dir / "meshes"}/')
-    gripper = gripper_urdf(design, pad_thickness)
-    body = gripper[gripper.index(">", gripper.index("<robot")) + 1 : gripper.rindex("</robot>")]
-    mount = (
-        '  <joint name="gripper_mount" type="fixed">\n'
-        '    <parent link="lbr_iiwa_link_7"/>\n    <child link="gripper_palm"/>\n'
-        f'    <origin xyz="0 0 {FLANGE_Z}" rpy="0 0 0"/>\n  </joint>\n'
-    )
-    text = kuka[: kuka.rindex("</robot>")] + mount + body + "</robot>\n"
-    if not visuals:
-        import re
-
-        text = re.sub(r"<visual>.*?</visual>", "", text, flags=re.S)
-    return text
+__all__ = ["ARMS", "FloatingGripper", "KukaArm", "make_robot"]
 
 
 def _load_urdf_text(sim: Sim, text: str, prefix: str, **kwargs) -> int:
@@ -244,124 +77,6 @@ def _load_urdf_text(sim: Sim, text: str, prefix: str, **kwargs) -> int:
         return int(sim.client.loadURDF(path, flags=pybullet.URDF_USE_INERTIA_FROM_FILE, **kwargs))
     finally:
         os.unlink(path)
-
-
-class Sim:
-    """One PyBullet world, with bodies addressed by name.
-
-    Args:
-        gui: connect with the GUI (needs a display) instead of DIRECT.
-        solver_iterations: constraint-solver iterations per step (:data:`SOLVER_ITERATIONS`).
-
-    Attributes:
-        client: the per-instance ``BulletClient``.
-        bodies: name -> body unique id.
-        physics_time: cumulative wall time spent in ``stepSimulation`` [s] (never reset).
-    """
-
-    def __init__(
-        self,
-        timestep: float = TIMESTEP,
-        gravity: float = G,
-        substeps: int = 12,
-        gui: bool = False,
-        solver_iterations: int = SOLVER_ITERATIONS,
-    ) -> None:
-        if gui:
-            if sys.platform.startswith("linux") and not (
-                os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-            ):
-                raise RuntimeError(
-                    "render_mode='human' opens the PyBullet GUI and needs a display, but neither DISPLAY "
-                    "nor WAYLAND_DISPLAY is set; use render_mode='rgb_array' (or kgad.envs.media.record_gif) "
-                    "on a headless machine"
-                )
-            try:
-                self.client = BulletClient(connection_mode=pybullet.GUI)
-            except pybullet.error as err:
-                raise RuntimeError(f"could not open the PyBullet GUI (render_mode='human'): {err}") from err
-        else:
-            with _silenced():
-                self.client = BulletClient(connection_mode=pybullet.DIRECT)
-        self.gui = gui
-        self.id: int = self.client._client
-        if self.id < 0:
-            raise RuntimeError("could not connect to PyBullet")
-        self.timestep = timestep
-        self.substeps = substeps
-        self.client.setTimeStep(timestep)
-        self.client.setGravity(0.0, 0.0, -gravity)
-        self.client.setPhysicsEngineParameter(
-            deterministicOverlappingPairs=1, numSolverIterations=int(solver_iterations)
-        )
-        self.bodies: dict[str, int] = {}
-        self.physics_time = 0.0
-        self._step_simulation = functools.partial(pybullet.stepSimulation, physicsClientId=self.id)
-
-    # -- bodies ---------------------------------------------------------------------------------
-    def add(self, name: str, body: int) -> int:
-        self.bodies[name] = body
-        return body
-
-    def remove(self, name: str) -> None:
-        body = self.bodies.pop(name, None)
-        if body is not None:
-            self.client.removeBody(body)
-
-    def __getitem__(self, name: str) -> int:
-        try:
-            return self.bodies[name]
-        except KeyError:
-            raise KeyError(f"no body named {name!r}; bodies: {', '.join(self.bodies) or 'none'}") from None
-
-    # -- stepping -------------------------------------------------------------------------------
-    def step(self, n: int | None = None, hook: Callable[[float], None] | None = None) -> None:
-        """Advance ``n`` physics steps (default: ``substeps``); ``physics_time`` accumulates the time
-        of the ``stepSimulation`` calls alone.
-
-        ``hook(f)`` runs before each physics step with ``f = k / n`` for k = 1..n (the fraction of
-        the control step reached after it): the robot interpolates its command there.
-        """
-        step = self._step_simulation
-        n = self.substeps if n is None else n
-        clock = time.perf_counter
-        if hook is None:
-            t0 = clock()
-            for _ in range(n):
-                step()
-            self.physics_time += clock() - t0
-            return
-        spent = 0.0
-        for k in range(1, n + 1):
-            hook(k / n)
-            t0 = clock()
-            step()
-            spent += clock() - t0
-        self.physics_time += spent
-
-    def render(
-        self,
-        width: int = 320,
-        height: int = 240,
-        target: tuple[float, float, float] = (0.6, 0.0, 0.05),
-        distance: float = 0.9,
-        yaw: float = 50.0,
-        pitch: float = -30.0,
-    ) -> np.ndarray:
-        """An RGB image (height, width, 3) uint8, with the CPU TinyRenderer."""
-        c = self.client
-        view = c.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw, pitch, 0.0, 2)
-        proj = c.computeProjectionMatrixFOV(60.0, width / height, 0.02, 5.0)
-        _, _, rgba, _, _ = c.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)
-        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
-
-    def close(self) -> None:
-        if self.id >= 0:
-            try:
-                self.client.disconnect()
-            except pybullet.error:
-                pass
-            self.id = -1
 
 
 class _Robot:
@@ -659,10 +374,8 @@ class KukaArm(_Robot):
         ``yaw``: q + J+ e + (I - J+ J) k (q_rest - q), J the TCP's 6x7 Jacobian at the current joint
         state, J+ its damped pseudo-inverse and e the position and (small-angle) orientation error.
 
-        One linear step suffices for a control step's motion (at most 1 cm and 0.1 rad): measured
-        over a 200-step path of such steps, 0.3 mm mean and 0.8 mm largest TCP error at 0.07 ms,
-        against 0.7 mm / 1.0 mm at 0.12-0.17 ms for PyBullet's IK with 20 iterations (which starts
-        from the same state but keeps iterating its whole null-space solve).
+        One linear step suffices for a control step's motion (at most 1 cm and 0.1 rad), and it is
+        more accurate and faster than PyBullet's iterative IK from the same state.
         """
         states = self._joint_states(self.uid, self._movable)
         q = [st[0] for st in states]
@@ -786,90 +499,3 @@ def make_robot(sim: Sim, design: Design, facts: GripperFacts, arm: str = "kuka",
     if arm == "floating":
         return FloatingGripper(sim, design, facts, **kwargs)
     raise ValueError(f"arm={arm!r} is not supported; allowed: {', '.join(ARMS)}")
-
-
-class SceneObject:
-    """The graspable object built from an :class:`ObjectSpec` via its generated URDF
-    (:func:`kgad.sim.objects.object_urdf`, written once to a private temporary folder); the body
-    is re-loaded on every :meth:`spawn` so no contact state carries over between episodes.
-    Cylinders (the cylinder shape, the gear's root) are loaded as implicit cylinders, not meshes."""
-
-    def __init__(self, sim: Sim, spec: ObjectSpec, name: str = "object") -> None:
-        self.sim = sim
-        self.spec = spec
-        self.name = name
-        self._dir = tempfile.mkdtemp(prefix="kgad_object_")
-        self.urdf_path = os.path.join(self._dir, f"{spec.shape}.urdf")
-        with open(self.urdf_path, "w") as f:
-            f.write(object_urdf(spec))
-        #: height of the centre above the table top when resting
-        self.rest_z = TABLE_TOP + 0.5 * spec.size[2]
-        self.uid = -1
-        self._pose = functools.partial(pybullet.getBasePositionAndOrientation, physicsClientId=sim.id)
-        self._velocity = functools.partial(pybullet.getBaseVelocity, physicsClientId=sim.id)
-        self._euler = functools.partial(pybullet.getEulerFromQuaternion, physicsClientId=sim.id)
-        self._contacts = functools.partial(pybullet.getContactPoints, physicsClientId=sim.id)
-
-    def spawn(self, x: float, y: float, yaw: float) -> int:
-        """(Re)create the body resting on the table at (x, y) with the given yaw."""
-        c = self.sim.client
-        self.sim.remove(self.name)
-        orn = c.getQuaternionFromEuler([0.0, 0.0, yaw])
-        uid = c.loadURDF(
-            self.urdf_path,
-            basePosition=[x, y, self.rest_z + 1e-4],
-            baseOrientation=orn,
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_IMPLICIT_CYLINDER,
-        )
-        c.changeDynamics(
-            uid, -1, lateralFriction=OBJECT_FRICTION, spinningFriction=0.0, rollingFriction=0.0, restitution=0.0
-        )
-        self.uid = self.sim.add(self.name, uid)
-        return uid
-
-    def pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """World position and roll-pitch-yaw."""
-        pos, orn = self._pose(self.uid)
-        return pos, self._euler(orn)
-
-    def pose_quat(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
-        """World position and orientation quaternion (x, y, z, w)."""
-        return self._pose(self.uid)
-
-    def velocity(self) -> tuple[float, float, float]:
-        return self._velocity(self.uid)[0]
-
-    def speed(self) -> float:
-        v, _ = self._velocity(self.uid)
-        return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-
-    def touches(self, body: int, distance: float = 5e-4) -> bool:
-        """Whether the object touches ``body``: a contact point closer than ``distance`` [m]
-        (PyBullet also reports points a few millimetres apart, inside its contact margin)."""
-        for pt in self._contacts(bodyA=self.uid, bodyB=body):
-            if pt[8] <= distance:
-                return True
-        return False
-
-    def collision_shapes(self) -> int:
-        """Number of collision shapes of the loaded body."""
-        return len(self.sim.client.getCollisionShapeData(self.uid, -1))
-
-    def __del__(self) -> None:
-        shutil.rmtree(getattr(self, "_dir", ""), ignore_errors=True)
-
-
-def add_table(sim: Sim, name: str = "table") -> int:
-    """A static box whose top is at :data:`TABLE_TOP`."""
-    c = sim.client
-    hx, hy, hz = TABLE_HALF_EXTENTS
-    col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[hx, hy, hz])
-    vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[hx, hy, hz], rgbaColor=[0.55, 0.4, 0.3, 1.0])
-    uid = c.createMultiBody(
-        baseMass=0.0,
-        baseCollisionShapeIndex=col,
-        baseVisualShapeIndex=vis,
-        basePosition=[TABLE_CENTER[0], TABLE_CENTER[1], TABLE_TOP - hz],
-    )
-    c.changeDynamics(uid, -1, lateralFriction=TABLE_FRICTION)
-    return sim.add(name, uid)
