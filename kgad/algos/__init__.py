@@ -1,4 +1,4 @@
-"""Learners. Each knows the environment only through a factory and knows no MLflow.
+"""The learners behind one :func:`train`; they know the environment only through a factory, and no MLflow.
 
 :func:`train` is the one entry: ``algo`` (a :class:`PPOConfig` or :class:`OffPolicyConfig`, or
 the mapping of one, e.g. ``conf/algo/<name>.yaml``) picks PPO or an off-policy learner; every

@@ -5,9 +5,7 @@ With ``workers == 1`` a ``Collector`` steps the environment in this process. Wit
 of the collection policy, each collecting ``frames_per_batch / workers`` frames of every batch;
 the learner updates between batches, and the new weights reach the workers before the next one
 (``update_policy_weights_``). The per-step cost of the TorchRL glue (GymWrapper, TensorDict
-steps, the policy call) is then paid on several cores at once: on this project's 2-core machine
-2 workers collected a 1,024-frame batch 1.3x and 2.2x faster than one collector, in two runs (two
-processes there run about 1.36x slower each than one alone).
+steps, the policy call) is then paid on several cores at once.
 
 The *collection policy* only samples actions, from the same network as the learner's actor, with
 a single module call per step (no distribution object, no log-probability): :class:`TanhSample` for a

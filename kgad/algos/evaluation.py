@@ -8,7 +8,7 @@ The reward is split by its groups (:data:`kgad.envs.reward.TASK_TERMS`, ``DESIGN
 Every grasp attempt has its own seed, so the attempts are independent: with ``workers > 1`` they
 are split into contiguous blocks run by that many processes (each with its own environment), and
 the result is the same as in one process. A tanh-Gaussian actor acts through :class:`TanhMode`,
-its mode computed straight from its network (17x cheaper per step than a TensorDict call).
+its mode computed straight from its network (no distribution or TensorDict built per step).
 """
 
 from __future__ import annotations

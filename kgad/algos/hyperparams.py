@@ -1,6 +1,8 @@
-"""The learners' hyperparameters: one dataclass per learner family, the schemas of ``conf/algo/``
-(registered by :mod:`kgad.pipeline.config`). Pure Python: importing this imports neither torch nor pybullet.
-Every field is documented where it is declared."""
+"""The learners' hyperparameters: one dataclass per learner family (the schemas of ``conf/algo/``).
+
+Registered by :mod:`kgad.pipeline.config`. Pure Python: importing this imports neither torch nor
+pybullet. Every field is documented where it is declared.
+"""
 
 from __future__ import annotations
 
@@ -33,10 +35,8 @@ class PPOConfig:
     #: SB3's VecNormalize); not in the paper.
     obs_norm: bool = False
     #: the policy's initial standard deviation before the tanh squashing (its mean starts at 0).
-    #: Ours, not the paper's: 0.3 because a base controller's corrections (action_prior) must be
-    #: gentle: with 1.0 the egg, held by its recommended 3.2 N, turns and tilts in the grip under
-    #: the exploration noise (training success 0-30%) and PPO drifted to a policy that never
-    #: grasped (egg, paper budget, lr 0.005). Plain PPO's baseline search varies it.
+    #: Ours, not the paper's: small, so a base controller's corrections (action_prior) start gentle
+    #: and exploration does not shake a held object loose. Plain PPO's baseline search varies it.
     init_std: float = 0.3
     #: intra-op torch threads while training (1: small networks are fastest on one thread, see
     #: kgad.algos.runtime.torch_threads; not a paper hyperparameter).

@@ -1,13 +1,13 @@
-"""Observation normalisation (``algo.obs_norm``): running mean and variance of the observations
-the learner has collected, applied as the first layer of its networks.
+"""Observation normalisation (``algo.obs_norm``): the first layer of a learner's networks.
 
 What the field uses (Stable-Baselines3's ``VecNormalize``, cleanrl's ``NormalizeObservation``):
-``(obs - mean) / sqrt(var + eps)``, clipped to ``[-clip, clip]``, with the statistics of every
-observation collected so far. Here the statistics are buffers of an ``nn.Module`` shared by the
-actor and the critic(s), so they travel with the policy's weights to the collection workers and
-with ``policy.pt``, and the evaluation applies the same map without a separate file. They are
-updated once per collected batch, before the batch's update (parallel merge of the batch's moments
-into the running ones, Chan et al. 1979), and frozen in between.
+``(obs - mean) / sqrt(var + eps)``, clipped to ``[-clip, clip]``, with the running mean and
+variance of every observation the learner has collected so far. Here the statistics are buffers
+of an ``nn.Module`` shared by the actor and the critic(s), so they travel with the policy's
+weights to the collection workers and with ``policy.pt``, and the evaluation applies the same map
+without a separate file. They are updated once per collected batch, before the batch's update
+(parallel merge of the batch's moments into the running ones, Chan et al. 1979), and frozen in
+between.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ DEFAULT_SIZE: tuple[int, int] = (480, 360)
 """Default GIF frame size (width, height) in pixels."""
 
 DEFAULT_VIEW: dict[str, float] = {"distance": 0.36, "yaw": 40.0, "pitch": -20.0}
-"""Close-up camera around the followed target (keywords of :meth:`kgad.sim.bullet.Sim.render`)."""
+"""Close-up camera around the followed target (keywords of :meth:`kgad.sim.client.Sim.render`)."""
 
 FONT_SIZE = 16
 """Overlay text size in pixels (where Pillow's default font is scalable)."""
@@ -72,7 +72,7 @@ def annotate(frame: np.ndarray, step: int, info: Mapping[str, Any]) -> np.ndarra
 
 
 def follow_view(env: Any, camera: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Camera keywords for :meth:`kgad.sim.bullet.Sim.render` that frame the fingers and the object.
+    """Camera keywords for :meth:`kgad.sim.client.Sim.render` that frame the fingers and the object.
 
     The target is the midpoint of the object's position and the gripper's TCP, now, seen from
     :data:`DEFAULT_VIEW`; ``camera`` overrides any keyword (a given ``target`` replaces the
@@ -102,7 +102,7 @@ def record_gif(
     Frames come from the environment's simulation with the CPU TinyRenderer at ``size``
     (width, height), whatever the env's ``render_mode``. The camera follows the midpoint of the
     object and the TCP each frame (:func:`follow_view`); ``camera`` overrides its keywords (of
-    :meth:`kgad.sim.bullet.Sim.render`: target, distance, yaw, pitch). Each frame is labelled by
+    :meth:`kgad.sim.client.Sim.render`: target, distance, yaw, pitch). Each frame is labelled by
     :func:`annotate` with its step (0 for the reset), phase and clamping force. ``policy`` maps
     an observation to an action; if it has a ``reset()`` it is called first. Returns the last
     step's ``info`` (plus ``frames``, the number of frames written, and ``steps``).

@@ -1,5 +1,7 @@
-"""A point mass on a line: the tiny analytic task with a known optimum that every learner must solve
-(a check of a learner, and of the collection and evaluation paths, in a few seconds)."""
+"""A point mass on a line: a tiny analytic task with a known optimum that every learner must solve.
+
+A check of a learner, and of the collection and evaluation paths, in a few seconds.
+"""
 
 from __future__ import annotations
 

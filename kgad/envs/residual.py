@@ -1,5 +1,6 @@
-"""The ``action_prior`` mechanism: the graph's grasp strategy becomes a base controller that the
-policy corrects (residual learning).
+"""The ``action_prior`` mechanism: a base controller that the policy corrects (residual learning).
+
+The base controller follows the graph's grasp strategy.
 
 :class:`ResidualAction` wraps a :class:`~kgad.envs.grasp.GraspEnv`. At each step the base
 controller (:class:`~kgad.envs.scripted.ScriptedGrasp`, following the

@@ -1,6 +1,7 @@
-"""The base controller: a scripted (non-learned) grasp for :class:`~kgad.envs.grasp.GraspEnv`,
-following the knowledge graph's grasp strategy (:class:`~kgad.design.GraspStrategy`, from
-:func:`kgad.kg.grasp_strategy`).
+"""The base controller: a scripted grasp that follows the knowledge graph's grasp strategy.
+
+A scripted (non-learned) grasp for :class:`~kgad.envs.grasp.GraspEnv`, following the graph's
+:class:`~kgad.design.GraspStrategy` (from :func:`kgad.kg.grasp_strategy`).
 
 It maps the observation to an action with a small phase machine (:data:`kgad.design.GRASP_PHASES`):
 align above the object (position and wrist yaw, e.g. a gear tooth facing each pad), descend to the

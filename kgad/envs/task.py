@@ -41,6 +41,8 @@ LIFT_HEIGHT = 0.10
 MOVE_DISTANCE = 0.10
 #: Control steps (20 Hz) before a grasp attempt is truncated, unless a config says otherwise.
 MAX_EPISODE_STEPS = 100
+#: A world pose: position [m] and quaternion (x, y, z, w).
+Pose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
 #: Control steps without any finger contact after which a lifted object counts as dropped.
 DROP_STEPS = 3
 
@@ -255,8 +257,8 @@ class GraspTask:
     def update(
         self,
         obs: np.ndarray,
-        tcp_pose: tuple[tuple[float, float, float], tuple[float, float, float, float]],
-        obj_pose: tuple[tuple[float, float, float], tuple[float, float, float, float]],
+        tcp_pose: Pose,
+        obj_pose: Pose,
         forces: tuple[float, float, float],
         tip: tuple[float, float, float],
         tip_deflection: float,
@@ -272,7 +274,7 @@ class GraspTask:
             tip_deflection: the fingers' beam deflection now [m].
             closing: the grip command of this step.
         """
-        st, th = self.state, self.thresholds
+        st = self.state
         st.steps += 1
         left, right = obs[13] > 0.5, obs[14] > 0.5
         both = bool(left and right)
@@ -281,81 +283,19 @@ class GraspTask:
         st.contact_steps = st.contact_steps + 1 if both else 0
         st.no_contact_steps = 0 if (left or right) else st.no_contact_steps + 1
         fl, fr, palm = forces
-        load = fl + fr + palm  # every contact force of the gripper on the object
-        st.peak_force = max(st.peak_force, load)
+        st.peak_force = max(st.peak_force, fl + fr + palm)  # every contact force of the gripper on the object
 
-        # alignment: TCP over the object, jaws aligned (once, before the grasp)
         yaw_err = abs(yaw_error(float(obs[12]), *self.alignment))
-        dx, dy = float(obs[0]) - ox, float(obs[1]) - oy
-        aligned_now = False
-        if not st.aligned and not st.stable and math.hypot(dx, dy) <= th.align_tolerance and yaw_err <= th.yaw_tolerance:
-            st.aligned = aligned_now = True
-
-        # stable grasp; a grasp lost before the lift re-arms it
-        stable_now = False
-        if st.stable and not both and not st.lifted:
-            st.stable, st.ref = False, None
-        if not st.stable and st.contact_steps >= th.contact_stable_steps:
-            st.stable = True
-            st.ref = frames.relative_pose(*tcp_pose, *obj_pose)
-            if not st.stable_paid:
-                st.stable_paid = stable_now = True
-                st.steps_to_grasp = st.steps
-        grasped = st.contact_steps >= th.contact_stable_steps
-        if grasped:
-            st.deflection_sum += tip_deflection
-            st.deflection_steps += 1
-
-        lifted_now = False
-        if not st.lifted and both and height >= self.lift_height - th.lift_tolerance:
-            st.lifted = lifted_now = True
+        aligned_now = self._align(float(obs[0]) - ox, float(obs[1]) - oy, yaw_err)
+        stable_now, grasped = self._grasp(both, tcp_pose, obj_pose, tip_deflection)
         dist_xy = math.hypot(ox - self.place_target[0], oy - self.place_target[1])
-        move_progress = 0.0
-        if st.lifted and both:
-            move_progress = min(max(1.0 - dist_xy / st.d0, 0.0), 1.0)
-        moved_now = False
-        if st.lifted and not st.moved and both and dist_xy <= th.place_tolerance and height >= 0.5 * self.lift_height:
-            st.moved = moved_now = True
-
-        # slip and rotation in the grip: from the stable grasp to the end of the carry
-        if st.ref is not None and (not st.moved or moved_now):
-            p_rel, q_rel = frames.relative_pose(*tcp_pose, *obj_pose)
-            p0, q0 = st.ref
-            st.slip = max(st.slip, math.dist(p_rel, p0))
-            st.rotation = max(st.rotation, frames.angle(frames.mul(frames.conj(q0), q_rel)))
-
-        # impact at touch-down after the carry
-        if st.moved and not st.touched_down:
-            down = -float(self.object.velocity()[2])
-            if self.object.touches(self.table):
-                st.touched_down = True
-                st.impact = max(st.down_speed, down, 0.0)
-            st.down_speed = down
-
+        lifted_now, moved_now, move_progress = self._carry(both, height, dist_xy)
+        self._handling(tcp_pose, obj_pose, moved_now)
         damaged_now = self._damage(fl, fr, palm)
-
-        success_now = False
-        if (
-            st.moved
-            and not st.placed
-            and not (left or right)
-            and not closing
-            and dist_xy <= th.place_tolerance
-            and abs(height) <= th.rest_tolerance
-            and self.object.speed() <= th.place_speed
-        ):
-            st.placed = True
-            st.tilt = frames.tilt(obj_pose[1])
-            st.checks = self.success.check(
-                slip=st.slip, rotation=st.rotation, impact=st.impact, tilt=st.tilt, damage=st.damaged
-            )
-            st.success = success_now = all(st.checks.values())
+        success_now = self._place(bool(left or right), closing, dist_xy, height, obj_pose)
         fell = oz < TABLE_TOP - 0.05 or not on_table(ox, oy)
         dropped = fell or (st.lifted and not st.moved and st.no_contact_steps >= DROP_STEPS)
-
-        approach = None
-        if not grasped and not st.lifted:
-            approach = self.approach_distance(tip, (ox, oy, oz), yaw_err)
+        approach = None if grasped or st.lifted else self.approach_distance(tip, (ox, oy, oz), yaw_err)
         return Events(
             aligned_now=aligned_now,
             stable_now=stable_now,
@@ -369,6 +309,86 @@ class GraspTask:
             lift_progress=min(max(height / self.lift_height, 0.0), 1.0) if both else 0.0,
             move_progress=move_progress,
         )
+
+    def _align(self, dx: float, dy: float, yaw_err: float) -> bool:
+        """The TCP over the object with the jaws aligned (once, before the grasp); True when first now."""
+        st, th = self.state, self.thresholds
+        if not st.aligned and not st.stable and math.hypot(dx, dy) <= th.align_tolerance and yaw_err <= th.yaw_tolerance:
+            st.aligned = True
+            return True
+        return False
+
+    def _grasp(self, both: bool, tcp_pose: Pose, obj_pose: Pose, tip_deflection: float) -> tuple[bool, bool]:
+        """The stable grasp (a grasp lost before the lift re-arms it) and the fingers' deflection while
+        grasped: (stable first now, grasped now)."""
+        st, th = self.state, self.thresholds
+        stable_now = False
+        if st.stable and not both and not st.lifted:
+            st.stable, st.ref = False, None
+        if not st.stable and st.contact_steps >= th.contact_stable_steps:
+            st.stable = True
+            st.ref = frames.relative_pose(*tcp_pose, *obj_pose)
+            if not st.stable_paid:
+                st.stable_paid = stable_now = True
+                st.steps_to_grasp = st.steps
+        grasped = st.contact_steps >= th.contact_stable_steps
+        if grasped:
+            st.deflection_sum += tip_deflection
+            st.deflection_steps += 1
+        return stable_now, grasped
+
+    def _carry(self, both: bool, height: float, dist_xy: float) -> tuple[bool, bool, float]:
+        """Lifted to ``lift_height`` and moved over the place target while held: (lifted first now,
+        moved first now, the move's progress in [0, 1])."""
+        st, th = self.state, self.thresholds
+        lifted_now = False
+        if not st.lifted and both and height >= self.lift_height - th.lift_tolerance:
+            st.lifted = lifted_now = True
+        move_progress = 0.0
+        if st.lifted and both:
+            move_progress = min(max(1.0 - dist_xy / st.d0, 0.0), 1.0)
+        moved_now = False
+        if st.lifted and not st.moved and both and dist_xy <= th.place_tolerance and height >= 0.5 * self.lift_height:
+            st.moved = moved_now = True
+        return lifted_now, moved_now, move_progress
+
+    def _handling(self, tcp_pose: Pose, obj_pose: Pose, moved_now: bool) -> None:
+        """Slip and rotation in the grip (from the stable grasp to the end of the carry) and the
+        impact at touch-down after the carry."""
+        st = self.state
+        if st.ref is not None and (not st.moved or moved_now):
+            p_rel, q_rel = frames.relative_pose(*tcp_pose, *obj_pose)
+            p0, q0 = st.ref
+            st.slip = max(st.slip, math.dist(p_rel, p0))
+            st.rotation = max(st.rotation, frames.angle(frames.mul(frames.conj(q0), q_rel)))
+        if st.moved and not st.touched_down:
+            down = -float(self.object.velocity()[2])
+            if self.object.touches(self.table):
+                st.touched_down = True
+                st.impact = max(st.down_speed, down, 0.0)
+            st.down_speed = down
+
+    def _place(self, touching: bool, closing: bool, dist_xy: float, height: float, obj_pose: Pose) -> bool:
+        """Placed: released at rest on the target after the carry; then the success checks. True
+        when the grasp first succeeds now."""
+        st, th = self.state, self.thresholds
+        if (
+            st.moved
+            and not st.placed
+            and not touching
+            and not closing
+            and dist_xy <= th.place_tolerance
+            and abs(height) <= th.rest_tolerance
+            and self.object.speed() <= th.place_speed
+        ):
+            st.placed = True
+            st.tilt = frames.tilt(obj_pose[1])
+            st.checks = self.success.check(
+                slip=st.slip, rotation=st.rotation, impact=st.impact, tilt=st.tilt, damage=st.damaged
+            )
+            st.success = all(st.checks.values())
+            return st.success
+        return False
 
     def _damage(self, fl: float, fr: float, palm: float) -> bool:
         """Damage from the measured contact forces: the clamping force of both jaws (or the palm's

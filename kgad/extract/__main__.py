@@ -1,3 +1,5 @@
+"""``python -m kgad.extract``: see :mod:`kgad.extract.cli`."""
+
 import sys
 
 from kgad.extract.cli import main

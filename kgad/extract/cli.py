@@ -1,4 +1,4 @@
-"""``python -m kgad.extract corpus | train | evaluate | predict | build``.
+"""The extraction CLI: ``python -m kgad.extract corpus | train | evaluate | predict | build``.
 
 - ``corpus``: clean a raw document (``--clean``), check the annotations (``--check``), or write the
   cleaned sentences and the split files (no flag).

@@ -1,5 +1,7 @@
-"""The corpus: raw documents cleaned into sentences, annotated sentences parsed and checked,
-and the NER (CoNLL) and relation (JSONL) files written per split.
+"""The corpus: raw documents cleaned, annotations checked, and the NER and relation files written.
+
+Raw documents are cleaned into sentences, annotated sentences parsed and checked, and the NER
+(CoNLL) and relation (JSONL) files written per split.
 
 - ``corpora/raw/<doc>.txt``: a document as written, with what real documents carry around the
   text (covers, contents, abstracts, acknowledgements, references, standard numbers, figure and

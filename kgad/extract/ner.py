@@ -1,6 +1,8 @@
-"""Entity taggers over IOB2 tags: BERT + linear + CRF (the paper's, its eqs. 6-7), and the
-baselines a reviewer asks for: a BiLSTM-CRF without BERT (word and character embeddings learnt
-from our corpus) and a dictionary (gazetteer) tagger of the training split's entity strings.
+"""Entity taggers over IOB2 tags: the paper's BERT + CRF, and two baselines.
+
+BERT + linear + CRF (the paper's, its eqs. 6-7), and the baselines a reviewer asks for: a
+BiLSTM-CRF without BERT (word and character embeddings learnt from our corpus) and a dictionary
+(gazetteer) tagger of the training split's entity strings.
 
 Every tagger has ``predict(sentences) -> tags`` and ``save(folder)``; :func:`load` reads any.
 """

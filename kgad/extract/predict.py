@@ -1,5 +1,8 @@
-"""Entities and relations of new text with the trained models: sentences, tokens, the tagger's
-spans, and the relation classifier over every ordered pair of a sentence's entities."""
+"""Entities and relations of new text with the trained models.
+
+The text's sentences, their tokens, the tagger's spans, and the relation classifier over every
+ordered pair of a sentence's entities.
+"""
 
 from __future__ import annotations
 

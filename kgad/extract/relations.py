@@ -78,7 +78,7 @@ class RelationConfig:
     attention_dim: int = 128
     dropout: float = 0.3
     #: NONE pairs per relation pair in an epoch (a fresh sample each epoch; 0: all). A sentence
-    #: of n entities makes n(n-1) pairs, most NONE; sampling them halves an epoch's time.
+    #: of n entities makes n(n-1) pairs, most NONE; sampling them keeps an epoch short.
     none_ratio: float = 3.0
     seed: int = 0
 

@@ -1,5 +1,7 @@
-"""The extraction schema, spelled once: entity types, their IOB2 tags, and the relations
-(``corpora/GUIDELINE.md`` says what each means)."""
+"""The extraction schema, spelled once: entity types, their IOB2 tags, and the relations.
+
+``corpora/GUIDELINE.md`` says what each means.
+"""
 
 from __future__ import annotations
 

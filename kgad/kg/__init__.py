@@ -1,6 +1,9 @@
-"""The kgad knowledge graph: loading, object descriptions, parameter bounds, recommendations,
-the Hertz contact model, the task-specific reward fields and the grasp strategy; ``store``
-appends triples to a graph file (locked, atomic, SHACL-checked)."""
+"""The kgad knowledge graph: what the design pipeline reads from it and writes to it.
+
+Loading, object descriptions, parameter bounds, recommendations, the Hertz contact model, the
+task-specific reward fields and the grasp strategy; ``store`` appends triples to a graph file
+(locked, atomic, SHACL-checked).
+"""
 
 from kgad.kg import store
 from kgad.kg.entities import best_pad_friction, gripper_constants, gripper_facts, pad_materials, task_names

@@ -24,7 +24,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -225,23 +225,33 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def run_command(
+    top: argparse.ArgumentParser, argv: Sequence[str] | None, prog: Callable[[argparse.Namespace], str]
+) -> tuple[int, dict[str, Any] | None]:
+    """Parse ``argv`` and run its command (``args.func``) with stdout kept for its JSON report:
+    (0, report) done, (1, None) a malformed graph or no answer, (2, None) a bad command line; each
+    error printed on stderr after ``prog(args)``."""
     from kgad.kg.graph import GraphError
 
     try:
-        args = parser().parse_args(argv)
+        args = top.parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
-        return int(exc.code or 0)
+        return int(exc.code or 0), None
     try:
         with stdout_to_stderr():
             report = args.func(args)
     except UsageError as err:
-        print(f"kgad.kg {args.command}: {err}", file=sys.stderr)
-        return 2
+        print(f"{prog(args)}: {err}", file=sys.stderr)
+        return 2, None
     except (GraphError, ValueError, LookupError) as err:
-        print(f"kgad.kg {args.command}: {type(err).__name__}: {err}", file=sys.stderr)
-        return 1
+        print(f"{prog(args)}: {type(err).__name__}: {err}", file=sys.stderr)
+        return 1, None
     print(json.dumps(report, sort_keys=True, default=str), flush=True)
-    if args.command == "validate" and not report["conforms"]:
+    return 0, report
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    code, report = run_command(parser(), argv, lambda args: f"kgad.kg {args.command}")
+    if report is not None and "conforms" in report and not report["conforms"]:  # validate
         return 1
-    return 0
+    return code

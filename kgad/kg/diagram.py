@@ -1,5 +1,7 @@
-"""What a drawing of the knowledge graph shows: the drawn nodes, their kinds and colours, the arcs
-between them, the highlighted nodes and their positions (:func:`make_drawing`).
+"""What a drawing of the knowledge graph shows (:func:`make_drawing`).
+
+The drawn nodes, their kinds and colours, the arcs between them, the highlighted nodes and their
+positions.
 
 Nodes are coloured by kind (:data:`KIND_COLORS`); the ``highlight`` nodes (default: the
 ``kgad:DesignExperience`` write-back, :func:`experience_nodes`) are drawn larger in

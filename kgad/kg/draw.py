@@ -1,5 +1,7 @@
-"""Drawings of the knowledge graph: a PNG (matplotlib) and a fully offline, interactive HTML page
-(vis-network from the pyvis package), in the style of a knowledge-graph figure.
+"""Drawings of the knowledge graph: a PNG and a fully offline, interactive HTML page.
+
+The PNG is drawn by matplotlib, the HTML page by vis-network from the pyvis package, in the
+style of a knowledge-graph figure.
 
 Both draw the :class:`kgad.kg.diagram.Drawing` of the graph: nodes coloured by kind, the
 ``highlight`` nodes (default: the ``kgad:DesignExperience`` write-back) drawn larger in

@@ -1,5 +1,7 @@
-"""Entity lookups in the graph: the objects (task names), the one gripper and its constants, the
-design parameters' nodes, labels, the pad materials and the best pad for an object's material.
+"""Entity lookups in the graph: objects, the gripper, design parameters, labels, pad materials.
+
+The objects (task names), the one gripper and its constants, the design parameters' nodes,
+labels, the pad materials and the best pad for an object's material.
 
 :func:`object_node` and :func:`gripper_node` find the nodes the rules and the design experience
 start from.

@@ -1,5 +1,7 @@
-"""Deterministic positions for drawing a graph: each connected component laid out on its own, the
-components packed beside the largest (:func:`layout_positions`)."""
+"""Deterministic positions for drawing a graph (:func:`layout_positions`).
+
+Each connected component is laid out on its own, and the components are packed beside the largest.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,7 @@
-"""Task profiles from the graph: the reward-field overrides (kgad:RewardProfile) and the grasp
-strategy (kgad:GraspStrategy, its phases and settings) of an object.
+"""Task profiles from the graph: an object's reward-field overrides and grasp strategy.
+
+The overrides come from kgad:RewardProfile nodes, the strategy from a kgad:GraspStrategy (its
+phases and settings).
 """
 
 from __future__ import annotations

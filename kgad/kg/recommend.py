@@ -1,5 +1,7 @@
-"""Recommendation: a design inside its own bounds, preferring recorded design experience, then the
-best pad material's friction and the graph's recommendation margins, with each value's source.
+"""Recommendation: a design inside its own bounds, with each value's source.
+
+Recorded design experience is preferred, then the best pad material's friction and the graph's
+recommendation margins.
 """
 
 from __future__ import annotations

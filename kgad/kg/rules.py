@@ -1,5 +1,7 @@
-"""The rule engine: bounds on the design parameters, and the derived quantities (the Hertz contact
-model), computed from the graph's facts; the object descriptions and safety thresholds built on them.
+"""The rule engine: design-parameter bounds and derived quantities, from the graph's facts.
+
+Bounds on the design parameters, and the derived quantities (the Hertz contact model), computed
+from the graph's facts; the object descriptions and safety thresholds built on them.
 
 Every physical number comes from the graph; the rule nodes name the formula that evaluates them.
 Rule inputs are looked up (first hit) on the object, its material, the gripper, the gripper's

@@ -1,5 +1,7 @@
-"""Writing to the graph: new triples appended to one Turtle file, atomically, one writer at a
-time, and only if the whole graph still conforms to the shapes.
+"""Writing to the graph: new triples appended to one Turtle file, atomically and SHACL-checked.
+
+The append is atomic, one writer at a time, and only if the whole graph still conforms to the
+shapes.
 
 Used by the write-back of design experience (:mod:`kgad.kg.experience`) and by the triples that
 knowledge extraction adds (:mod:`kgad.extract`). A crash or an invalid result leaves the file as

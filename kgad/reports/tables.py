@@ -35,8 +35,8 @@ GROUP_TAGS: tuple[str, ...] = (RUN.task, RUN.algo, RUN.kg_prior, RUN.mechanisms,
 ADDED = "derived/added_grasp_reward"
 #: Derived per-run metrics: name -> (minuend, subtrahend), both logged metrics of the run.
 DERIVED: dict[str, tuple[str, str]] = {ADDED: (RUN.grasp_reward, RUN.base(RUN.grasp_reward))}
-#: Decimals of a metric's cells (default 1): per-grasp rewards lie near 15, and what separates a
-#: learner from its base controller is a few hundredths.
+#: Decimals of a metric's cells (default 1); more for the grasp rewards, whose learner-minus-base
+#: differences are small.
 DECIMALS: dict[str, int] = {RUN.grasp_reward: 2, RUN.base(RUN.grasp_reward): 2, ADDED: 3}
 #: The metrics of a row (mean and standard deviation over its seeds), with their column titles.
 COLUMNS: dict[str, str] = {

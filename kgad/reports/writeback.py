@@ -11,22 +11,17 @@ Exit status: 0 done, 1 the graph is malformed or nothing sound to write, 2 a bad
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from typing import Any
 
-from kgad.console import stdout_to_stderr
 from kgad.kg import experience
+from kgad.kg.cli import UsageError, run_command
 from kgad.kg.experience import RunRecord
 from kgad.tracking.contract import RUN
 from kgad.tracking.uri import DEFAULT_URI, StoreError, check_tracking_uri
 
 PROG = "python -m kgad.reports.writeback"
-
-
-class UsageError(ValueError):
-    """A bad command line (exit 2)."""
 
 
 def runs_from_mlflow(tracking_uri: str, experiment: str) -> list[RunRecord]:
@@ -117,27 +112,12 @@ def parser() -> argparse.ArgumentParser:
                    help="least frames a run must have trained to count (default: the paper budget's 40960)")
     p.add_argument("--min-values", type=int, default=None,
                    help="least distinct swept values a sweep must compare (default 3)")
+    p.set_defaults(func=write_back)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from kgad.kg.graph import GraphError
-
-    try:
-        args = parser().parse_args(argv)
-    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
-        return int(exc.code or 0)
-    try:
-        with stdout_to_stderr():
-            report = write_back(args)
-    except UsageError as err:
-        print(f"{PROG}: {err}", file=sys.stderr)
-        return 2
-    except (GraphError, ValueError, LookupError) as err:
-        print(f"{PROG}: {type(err).__name__}: {err}", file=sys.stderr)
-        return 1
-    print(json.dumps(report, sort_keys=True, default=str), flush=True)
-    return 0
+    return run_command(parser(), argv, lambda args: PROG)[0]
 
 
 if __name__ == "__main__":

@@ -1,4 +1,6 @@
-"""``python -m kgad.tools.probe task=cube design.force=30 design.friction=0.5 seed=3``
+"""One scripted grasp of a design, reported as JSON.
+
+``python -m kgad.tools.probe task=cube design.force=30 design.friction=0.5 seed=3``
 
 Runs one scripted (non-learned) grasp — align, descend, close, lift, carry, place — with the given
 design and prints one JSON object as the last line of stdout; logs go to stderr. It is how an
@@ -23,7 +25,7 @@ from typing import Any
 
 from kgad.console import stdout_to_stderr
 
-#: Control steps a scripted grasp may take (it needs about 60).
+#: Control steps a scripted grasp may take (a wide margin over what it needs).
 PROBE_STEPS = 200
 
 

@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from mlflow.tracking import MlflowClient
 
 #: The tag of an imported run that holds the id it had in the store it was exported from.
-ARCHIVED_ID = "kgad.archived_id"
+ARCHIVED_ID = RUN.archived_id
 #: The largest text artifact a bundle carries (bytes); larger ones are named, not carried.
 MAX_TEXT_ARTIFACT = 256 * 1024
 #: Where the bundles of the README's experiments live.

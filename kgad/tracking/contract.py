@@ -38,6 +38,7 @@ class RunContract:
     sweep_cells: str = "cells"  #: a sweep's parent run: how many cells the sweep has
     sweep_dir: str = "sweep_dir"  #: a sweep's parent run: the sweep's folder
     sweep_overrides: str = "overrides"  #: a sweep's parent run: its command line's overrides
+    archived_id: str = "kgad.archived_id"  #: an imported run: its id in the store it was archived from
     # metrics
     objective: str = "eval/avg_reward"  #: the evaluation reward per episode, its grasps summed (the sweepers' objective)
     success_rate: str = "eval/success_rate"

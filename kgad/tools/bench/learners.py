@@ -95,7 +95,7 @@ def main(argv: list[str]) -> dict[str, Any]:
             print("  Stable-Baselines3 is not installed: make bench installs it (pip install --no-deps "
                   "stable-baselines3)", flush=True)
         else:
-            with torch_threads(1):  # SB3's best: its small networks are also fastest on one thread
+            with torch_threads(1):  # SB3 on one thread too, like ours: small networks gain nothing from more
                 for n_envs in (1, 2):
                     r = sb3_ppo(make_env, algo, args.frames, batch, n_envs, seed=0)
                     report[f"ppo_sb3_{n_envs}env"] = r
