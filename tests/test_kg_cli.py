@@ -14,6 +14,7 @@ from rdflib.compare import isomorphic
 
 from kgad.kg import KGAD, ShapeError, feasible_bounds, load_graph, recommendation, validate
 from kgad.kg import experience as xp
+from kgad.kg import optima as xo
 from kgad.kg.cli import main
 from kgad.kg.graph import DEFAULT_PATH
 
@@ -168,12 +169,12 @@ def test_cli_as_a_module_prints_json_last():
 
 
 def _runs(values_rewards: dict[float, list[float]], parameter: str = "force", task: str = "Cube",
-          algorithm: str = "ppo", frames: int = xp.MIN_FRAMES) -> list[xp.RunRecord]:
+          algorithm: str = "ppo", frames: int = xo.MIN_FRAMES) -> list[xo.RunRecord]:
     out = []
     for value, rewards in values_rewards.items():
         for seed, reward in enumerate(rewards):
             out.append(
-                xp.RunRecord(
+                xo.RunRecord(
                     run_id=f"run-{parameter}-{value}-{seed}", task=task, parameter=parameter, algorithm=algorithm,
                     kg_prior=True, budget="paper", seed=seed, value=value, reward=reward, frames=frames,
                     mechanisms="bounds,fixed,reward", graph_hash="abc",
@@ -187,7 +188,7 @@ SWEEP = {60.0: [1.0, 3.0], 70.0: [4.0, 6.0], 80.0: [2.0, 2.0]}
 
 
 def test_optima_pick_the_best_mean_with_its_spread():
-    (best,), refused = xp.optima(_runs({60.0: [1.0, 3.0], 70.0: [4.0, 6.0], 80.0: [5.0, 4.0]}), "exp")
+    (best,), refused = xo.optima(_runs({60.0: [1.0, 3.0], 70.0: [4.0, 6.0], 80.0: [5.0, 4.0]}), "exp")
     assert refused == []
     assert best.optimal_value == 70.0 and best.reward_mean == 5.0 and best.reward_std == pytest.approx(1.0)
     assert best.runs == ("run-force-70.0-0", "run-force-70.0-1") and best.seeds == (0, 1)
@@ -196,7 +197,7 @@ def test_optima_pick_the_best_mean_with_its_spread():
 
 def test_write_back_round_trip_and_idempotence(graph_dir):
     before = load_graph(graph_dir)
-    exps, _ = xp.optima(_runs(SWEEP), "exp")
+    exps, _ = xo.optima(_runs(SWEEP), "exp")
     first = xp.write_experience(exps, graph_dir)
     assert len(first.added) == 1 and first.file == graph_dir / "experience.ttl"
     after = load_graph(graph_dir)  # parses and conforms to the shapes
@@ -214,7 +215,7 @@ def test_write_back_round_trip_and_idempotence(graph_dir):
     assert set(after.objects(activity, prov.used)) == runs == set(after.objects(node, prov.wasDerivedFrom))
     assert (KGAD.recordedAt, rdflib.RDFS.subPropertyOf, prov.generatedAtTime) in after
     text = (graph_dir / "experience.ttl").read_text()
-    second = xp.write_experience(xp.optima(_runs(SWEEP), "exp")[0], graph_dir)
+    second = xp.write_experience(xo.optima(_runs(SWEEP), "exp")[0], graph_dir)
     assert second.added == [] and len(second.unchanged) == 1
     assert (graph_dir / "experience.ttl").read_text() == text and len(load_graph(graph_dir)) == len(after)
 
@@ -223,7 +224,7 @@ def test_recommend_prefers_experience_and_says_so(graph_dir):
     base = recommendation(load_graph(graph_dir), "cube")
     value = round(base.design.force * 1.1, 3)  # inside the bounds
     sweep = {value: [9.0], base.design.force: [1.0], round(base.design.force * 1.05, 3): [2.0]}
-    xp.write_experience(xp.optima(_runs(sweep), "exp")[0], graph_dir)
+    xp.write_experience(xo.optima(_runs(sweep), "exp")[0], graph_dir)
     rec = recommendation(load_graph(graph_dir), "cube")
     assert rec.design.force == pytest.approx(value)
     assert rec.sources["force"].startswith("experience kgad:Experience_Cube_force_") and "force" in rec.experience
@@ -231,7 +232,7 @@ def test_recommend_prefers_experience_and_says_so(graph_dir):
 
 
 def test_write_is_atomic_when_the_result_is_invalid(graph_dir, monkeypatch):
-    exps, _ = xp.optima(_runs(SWEEP), "exp")
+    exps, _ = xo.optima(_runs(SWEEP), "exp")
     original = xp._triples
 
     def broken(graph, exp, source):
@@ -285,12 +286,12 @@ def test_update_from_mlflow(graph_dir, tmp_path, capsys):
 
 def test_unsound_sweeps_are_refused_with_their_reason():
     # two values compared only
-    exps, refused = xp.optima(_runs({60.0: [1.0], 70.0: [2.0]}), "exp")
+    exps, refused = xo.optima(_runs({60.0: [1.0], 70.0: [2.0]}), "exp")
     assert exps == [] and "compared 2 value(s) of force, fewer than the 3 required" in refused[0].reason
     # a run that trained 0 frames is no evidence, however high its reward
     untrained = _runs({90.0: [100.0]}, frames=0)
-    (best,), refused = xp.optima(_runs(SWEEP) + untrained, "exp")
-    assert best.optimal_value == 70.0 and best.frames == xp.MIN_FRAMES
+    (best,), refused = xo.optima(_runs(SWEEP) + untrained, "exp")
+    assert best.optimal_value == 70.0 and best.frames == xo.MIN_FRAMES
     assert "1 run(s) trained 0..0 frames, fewer than the 40960 required" in refused[0].reason
 
 
@@ -298,7 +299,7 @@ def test_recommend_uses_only_experience_of_the_same_learner_and_enough_frames(gr
     base = recommendation(load_graph(graph_dir), "cube")
     f = base.design.force
     sweep = {round(f * 1.1, 3): [9.0], round(f * 1.05, 3): [2.0], round(f, 3): [1.0]}
-    xp.write_experience(xp.optima(_runs(sweep, algorithm="sac", frames=50_000), "exp")[0], graph_dir)
+    xp.write_experience(xo.optima(_runs(sweep, algorithm="sac", frames=50_000), "exp")[0], graph_dir)
     graph = load_graph(graph_dir)
     node = next(graph.subjects(rdflib.RDF.type, KGAD.DesignExperience))
     assert graph.value(node, KGAD.budgetFrames).toPython() == 50_000
@@ -310,7 +311,7 @@ def test_recommend_uses_only_experience_of_the_same_learner_and_enough_frames(gr
 
 def _write_one(args):
     graph_dir, values = args
-    return len(xp.write_experience(xp.optima(_runs(values), "exp")[0], graph_dir).added)
+    return len(xp.write_experience(xo.optima(_runs(values), "exp")[0], graph_dir).added)
 
 
 def test_two_writers_at_once_lose_nothing_and_the_file_keeps_its_mode(graph_dir):

@@ -15,9 +15,9 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from kgad.kg import experience
+from kgad.kg import experience, optima
 from kgad.kg.cli import UsageError, run_command
-from kgad.kg.experience import RunRecord
+from kgad.kg.optima import RunRecord
 from kgad.tracking.contract import RUN
 from kgad.tracking.uri import DEFAULT_URI, StoreError, check_tracking_uri
 
@@ -75,8 +75,8 @@ def _record(run: Any) -> RunRecord | None:
 
 def write_back(args: argparse.Namespace) -> dict[str, Any]:
     """Write the optima of the experiment's sound sweeps into the graph; the report as a dict."""
-    args.min_frames = experience.MIN_FRAMES if args.min_frames is None else args.min_frames
-    args.min_values = experience.MIN_VALUES if args.min_values is None else args.min_values
+    args.min_frames = optima.MIN_FRAMES if args.min_frames is None else args.min_frames
+    args.min_values = optima.MIN_VALUES if args.min_values is None else args.min_values
     if args.min_frames < 1 or args.min_values < 2:
         raise UsageError(f"--min-frames {args.min_frames} / --min-values {args.min_values}: allowed are >= 1 / >= 2")
     try:
@@ -84,11 +84,11 @@ def write_back(args: argparse.Namespace) -> dict[str, Any]:
     except StoreError as err:
         raise UsageError(str(err)) from None
     records = runs_from_mlflow(args.tracking_uri, args.from_mlflow)
-    optima, refused = experience.optima(records, args.from_mlflow, min_frames=args.min_frames,
-                                        min_values=args.min_values)
+    found, refused = optima.optima(records, args.from_mlflow, min_frames=args.min_frames,
+                                   min_values=args.min_values)
     for r in refused:
         print(f"refused {r.task} {r.parameter} ({r.algorithm}): {r.reason}", file=sys.stderr)
-    if not optima:
+    if not found:
         why = "; ".join(f"{r.task} {r.parameter} ({r.algorithm}): {r.reason}" for r in refused)
         raise LookupError(
             f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri} holds no sound sweep to write back: "
@@ -96,7 +96,7 @@ def write_back(args: argparse.Namespace) -> dict[str, Any]:
                "(task, parameter, algo, kg_prior, seed, value)")
         )
     result = experience.write_experience(
-        optima, args.graph, source=f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri}"
+        found, args.graph, source=f"MLflow experiment {args.from_mlflow!r} at {args.tracking_uri}"
     )
     for exp in result.added:
         print(f"added {exp.iri()}: {exp.parameter}={exp.optimal_value:.6g} for {exp.task}", file=sys.stderr)
