@@ -23,12 +23,9 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from kgad.pipeline import sweep as sweeps
-from kgad.pipeline.config import CONF_DIR, ConfigError, register_configs, typed
+from kgad.pipeline.config import CONF_DIR, USAGE_ERROR, ConfigError, register_configs, typed
 
 register_configs()
-
-#: The exit code of a refused command line (argparse's).
-USAGE_ERROR = 2
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
@@ -38,9 +35,9 @@ def main(cfg: DictConfig) -> float:
         cell_cfg = typed(cfg)  # before the heavy imports: a refusal costs no time
     except ConfigError as err:
         refuse(err, sweep)
+    from kgad.design import DesignError
     from kgad.pipeline.cell import run_cell
     from kgad.pipeline.identity import cell_identity, finished_twin
-    from kgad.pipeline.resolve import DesignError
     from kgad.tracking.contract import RUN
     from kgad.tracking.store import Interrupted
 

@@ -192,6 +192,10 @@ class Config:
         check(self)
 
 
+#: The exit code of a refused command line (argparse's), of one cell or a sweep.
+USAGE_ERROR = 2
+
+
 class ConfigError(ValueError):
     """A config value that is not allowed; the message names the key, the value and what is
     allowed. ``python -m kgad.run`` refuses it before any work starts (exit code 2)."""

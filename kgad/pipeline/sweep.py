@@ -47,22 +47,21 @@ def sweep_cells(config: DictConfig) -> list[list[str]]:
     return [cell for batch in BasicSweeper.split_arguments(overrides, None) for cell in batch]
 
 
-#: The exit code of a sweep with a refused cell (a bad command line, as kgad.run's).
-USAGE_ERROR = 2
 
 
 def refuse_bad_cells(cells: list[list[str]], config_name: str, uri: str) -> None:
-    """Check the sweep's tracking store ``uri`` once, then type every cell's config before the first starts (:func:`kgad.pipeline.config.typed`: the checks
-    of a single cell's command line); if any is refused, print each refused cell with its
+    """Check the sweep's tracking store ``uri`` once, then type every cell's config before the first
+    starts (:func:`kgad.pipeline.config.typed`: the checks of a single cell's command line); if any is refused, print each refused cell with its
     message and exit with :data:`USAGE_ERROR`: no cell runs, no run is created. What needs the
     graph (a design value outside its feasible range) is refused when its cell resolves."""
     from hydra import compose
 
-    from kgad.pipeline.config import ConfigError, check_tracking_uri, typed
+    from kgad.pipeline.config import USAGE_ERROR, ConfigError, typed
+    from kgad.tracking.uri import StoreError, check_tracking_uri
 
     try:  # once: a server that does not answer would be asked again for every cell
         check_tracking_uri(uri)
-    except ConfigError as err:
+    except StoreError as err:
         print(f"kgad.run: error: {err}; no cell of the sweep was started", file=sys.stderr, flush=True)
         sys.exit(USAGE_ERROR)
     if len(cells) > 10:
