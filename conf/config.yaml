@@ -3,6 +3,7 @@ defaults:
   - config_schema
   - schema/thresholds@task.thresholds   # the task's event thresholds and design-check facts (kgad/envs/task.py)
   - task: egg
+  - env: control
   - algo: ppo
   - parameter: length
   - design: none

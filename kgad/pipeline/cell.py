@@ -14,9 +14,8 @@ import torch
 
 from kgad.algos import EvalResult, TrainResult, evaluate, train
 from kgad.algos.evaluation import ZeroAction
-from kgad.envs.grasp import ACTION_DIM
 from kgad.pipeline.config import Config, as_container, as_yaml
-from kgad.pipeline.envs import CellEnvs
+from kgad.pipeline.envs import CellEnvs, action_dim
 from kgad.pipeline.identity import cell_identity, tags_of
 from kgad.pipeline.resolve import Resolution, resolve_cell
 from kgad.pipeline.summary import print_summary
@@ -70,13 +69,20 @@ CURVE_SEED_OFFSET = 500_000
 
 
 def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int) -> Path:
-    """One evaluation grasp of the trained policy, rendered to a GIF."""
+    """One evaluation grasp of the trained policy, rendered to a GIF (a skill's attempt drawn
+    control step by control step: its planned sequence for the policy's action)."""
     from kgad.algos.evaluation import EVAL_SEED_OFFSET, numpy_policy
     from kgad.envs.media import record_gif
+    from kgad.envs.skill import GraspSkill
 
-    env = make_env()
+    env, policy, first = make_env(), numpy_policy(actor), seed + EVAL_SEED_OFFSET
     try:
-        record_gif(env, numpy_policy(actor), path, seed=seed + EVAL_SEED_OFFSET)
+        if isinstance(env, GraspSkill):
+            obs, _ = env.reset(seed=first)
+            controller, _ = env.plan(policy(obs), obs)
+            record_gif(env.env, controller, path, seed=first)  # the same seed: the same pre-grasp state
+        else:
+            record_gif(env, policy, path, seed=first)
     finally:
         env.close()
     return path
@@ -133,7 +139,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
         protocol = dict(episodes=cfg.budget.eval_episodes, grasps=cfg.budget.eval_grasps, seed=cfg.seed,
                         workers=cfg.budget.eval_workers)
         result = evaluate(make_eval_env, trained.actor, **protocol)
-        base = evaluate(make_eval_env, ZeroAction(ACTION_DIM), **protocol) if cfg.kg_prior.action_prior else None
+        base = evaluate(make_eval_env, ZeroAction(action_dim(cfg)), **protocol) if cfg.kg_prior.action_prior else None
         wall = time.perf_counter() - start
         run.log_metrics(
             {

@@ -18,10 +18,12 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig, check_workers
 from kgad.design import PARAMETERS, check_bin, check_value
 from kgad.envs.reward import RewardConfig
+from kgad.envs.skill import SkillRanges
 from kgad.envs.success import SuccessConfig
 from kgad.envs.task import AREA, LIFT_HEIGHT, MAX_EPISODE_STEPS, MOVE_DISTANCE, TaskThresholds
 from kgad.tracking.uri import DEFAULT_URI, check_tracking_uri
@@ -147,6 +149,23 @@ class Arm(enum.Enum):
     floating = "floating"  #: the gripper alone, driven by a constraint (faster; same task).
 
 
+#: The environments a cell can run on (``env=<name>``).
+ENVS: tuple[str, ...] = ("control", "skill")
+
+
+@dataclass
+class EnvConfig:
+    """Which environment a cell trains and evaluates on: what one step of the learner is."""
+
+    #: control: one step = one 20 Hz robot command (kgad/Grasp-v0); skill: one step = one whole
+    #: grasp attempt, the action its planned sequence's free choices (kgad/GraspSkill-v0).
+    name: str = MISSING
+    #: skill: the generic ranges the action maps over (schema: kgad.envs.skill.SkillRanges); control: null.
+    ranges: Any = None
+    #: skill: control steps an attempt may take before it is cut off (the slowest lift included).
+    attempt_steps: int = 400
+
+
 @dataclass
 class SimConfig:
     """Simulation options of a cell."""
@@ -181,6 +200,7 @@ class Config:
     success: Any = MISSING  #: success thresholds (schema: kgad.envs.success.SuccessConfig).
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
     seed: int = 0  #: seeds torch, numpy and the environments (0 <= seed < 2**32).
     quiet: bool = False  #: suppress the progress bar (the summary still prints).
     #: skip the cell if its experiment holds a FINISHED run with its config_hash (the same design,
@@ -247,6 +267,9 @@ def check(cfg: Config) -> None:
                 check_value(name, value)
     if prm.value is not None and not math.isfinite(prm.value):  # a range check needs the graph: resolve_design
         raise _refuse(f"parameter.value (design.{prm.name})", prm.value, "it must be a finite number in SI units")
+    if cfg.env.name not in ENVS:
+        raise _refuse("env.name", cfg.env.name, f"allowed: {', '.join(ENVS)}")
+    _positive_ints("env", cfg.env, ("attempt_steps",))
     if not 0.0 < cfg.kg_prior.residual_scale <= 1.0:
         raise _refuse("kg_prior.residual_scale", cfg.kg_prior.residual_scale, "it must be in (0, 1]")
     if cfg.kg_prior.graph is not None and not Path(cfg.kg_prior.graph).exists():
@@ -259,8 +282,16 @@ def check(cfg: Config) -> None:
 def typed(cfg: DictConfig) -> Config:
     """The composed config as the typed :class:`Config`, every group its schema's dataclass (the
     learner a PPOConfig or OffPolicyConfig, the reward a RewardConfig, ...): the one conversion,
-    at the boundary (:mod:`kgad.run`); nothing below it reads the raw DictConfig."""
-    obj = OmegaConf.to_object(cfg)
+    at the boundary (:mod:`kgad.run`); nothing below it reads the raw DictConfig. A value type
+    that refuses its values (a skill range with low >= high, say) is a :class:`ConfigError`."""
+    try:
+        obj = OmegaConf.to_object(cfg)
+    except ConfigError:
+        raise
+    except ValueError as err:
+        if isinstance(err, OmegaConfBaseException):
+            raise
+        raise ConfigError(str(err)) from None
     if not isinstance(obj, Config):
         raise TypeError(f"expected the root config (schema Config), got {type(obj).__name__}")
     return obj
@@ -318,7 +349,9 @@ def register_configs() -> None:
     cs.store(group="schema", name="budget", node=BudgetConfig)
     cs.store(group="schema", name="tracking", node=TrackingConfig)
     # The env's configs are frozen dataclasses (values); their schema nodes must stay writable.
-    for name, schema in (("reward", RewardConfig), ("success", SuccessConfig), ("thresholds", TaskThresholds)):
+    cs.store(group="schema", name="env", node=EnvConfig)
+    for name, schema in (("reward", RewardConfig), ("success", SuccessConfig), ("thresholds", TaskThresholds),
+                         ("skill_ranges", SkillRanges)):
         node = OmegaConf.structured(schema)
         OmegaConf.set_readonly(node, False)
         cs.store(group="schema", name=name, node=node)

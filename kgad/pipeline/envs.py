@@ -13,7 +13,9 @@ import gymnasium as gym
 from kgad import kg
 from kgad.design import Bound
 from kgad.envs import GraspEnv, RewardConfig
+from kgad.envs.grasp import ACTION_DIM
 from kgad.envs.residual import residual_env
+from kgad.envs.skill import CHOICES, SkillRanges, skill_env
 from kgad.envs.task import DESIGN_CHECKS, TaskThresholds
 from kgad.facts import GraspStrategy
 from kgad.pipeline.config import Config
@@ -98,6 +100,7 @@ def grasp_env_factory(
     """A factory of the cell's bare :class:`GraspEnv` (no base controller), with the reward
     ``setup`` (by default :func:`reward_setup`'s for ``purpose``)."""
     setup = setup or reward_setup(cfg, res, purpose)
+    skill = cfg.env.name == "skill"
     return partial(
         GraspEnv,
         task=cfg.task.name,
@@ -111,7 +114,7 @@ def grasp_env_factory(
         area=tuple(cfg.task.area),
         lift_height=cfg.task.lift_height,
         move_distance=cfg.task.move_distance,
-        max_episode_steps=cfg.budget.max_episode_steps,
+        max_episode_steps=cfg.env.attempt_steps if skill else cfg.budget.max_episode_steps,
         arm=cfg.sim.arm.value,
     )
 
@@ -121,14 +124,26 @@ def make_env_factory(
     strategy: GraspStrategy | None = None,
 ) -> Callable[[], gym.Env]:
     """A picklable factory of the cell's environment with the reward ``setup`` (by default
-    :func:`reward_setup`'s for ``purpose``); with the ``action_prior`` mechanism the env is driven
-    by the graph's grasp ``strategy`` plus the policy's correction (:mod:`kgad.envs.residual`),
-    in training and evaluation alike."""
+    :func:`reward_setup`'s for ``purpose``), in training and evaluation alike.
+
+    ``env=skill``: one grasp attempt per step (:mod:`kgad.envs.skill`), its planned sequence the
+    graph's grasp ``strategy``; with the ``action_prior`` mechanism the action corrects the
+    strategy's own choices. ``env=control``: with ``action_prior`` the env is driven by the
+    strategy's base controller plus the policy's correction (:mod:`kgad.envs.residual`)."""
     make_grasp_env = grasp_env_factory(cfg, res, purpose, setup)
+    if cfg.env.name == "skill":
+        ranges = SkillRanges(**{k: tuple(v) for k, v in dataclasses.asdict(cfg.env.ranges).items()})
+        return partial(skill_env, make_grasp_env, strategy or grasp_strategy_of(cfg), ranges,
+                       bool(cfg.kg_prior.action_prior))
     if not cfg.kg_prior.action_prior:
         return make_grasp_env
     strategy = strategy or grasp_strategy_of(cfg)
     return partial(residual_env, make_grasp_env, strategy, float(cfg.kg_prior.residual_scale))
+
+
+def action_dim(cfg: Config) -> int:
+    """The size of the cell's action: the skill's free choices, or the control-level command."""
+    return len(CHOICES) if cfg.env.name == "skill" else ACTION_DIM
 
 
 @dataclass(frozen=True)
@@ -143,6 +158,6 @@ class CellEnvs:
     @classmethod
     def build(cls, cfg: Config, res: Resolution) -> CellEnvs:
         train, evaluation = reward_setup(cfg, res, TRAIN), reward_setup(cfg, res, EVAL)
-        strategy = grasp_strategy_of(cfg) if cfg.kg_prior.action_prior else None
+        strategy = grasp_strategy_of(cfg) if cfg.kg_prior.action_prior or cfg.env.name == "skill" else None
         return cls(train, evaluation, make_env_factory(cfg, res, TRAIN, train, strategy),
                    make_env_factory(cfg, res, EVAL, evaluation, strategy))
