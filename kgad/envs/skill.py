@@ -135,16 +135,17 @@ class GraspSkill(gym.Env):
         e, st, r = self.inner, self.strategy, self.ranges
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(len(CHOICES)), -1.0, 1.0)
         if self.prior:
+            prior = self.prior_choices(obs)
             shift = {name: 0.5 * float(a[i]) * (getattr(r, name)[1] - getattr(r, name)[0])
                      for i, name in enumerate(CHOICES)}
             period, phase = e.alignment
             yaw_phase = phase + shift["jaw_yaw"]  # the aligned relative yaws, shifted
             jaw = yaw_error(float(obs[12]), period, yaw_phase)  # the wrist turns from yaw 0 by this much
-            tip_z = _within(grasp_tip_height(e.object_spec.height, e.design.length, st) + shift["tip_height"],
-                            grasp_tip_height(e.object_spec.height, e.design.length, st),
-                            (TABLE_TOP + r.tip_height[0], TABLE_TOP + r.tip_height[1]))
-            lift = _within(st.lift_speed + shift["lift_speed"], st.lift_speed, r.lift_speed)
-            touchdown = _within(st.touchdown_speed + shift["touchdown_speed"], st.touchdown_speed, r.touchdown_speed)
+            lift, touchdown = (_within(prior[name] + shift[name], prior[name], getattr(r, name))
+                               for name in ("lift_speed", "touchdown_speed"))
+            low, high = r.tip_height
+            grasp_z = grasp_tip_height(e.object_spec.height, e.design.length, st)  # world z: the probe's, exactly
+            tip_z = _within(grasp_z + shift["tip_height"], grasp_z, (TABLE_TOP + low, TABLE_TOP + high))
         else:
             jaw = r.value("jaw_yaw", float(a[0]))
             # the wrist turns until the relative yaw obs[12] (object yaw - wrist yaw) is object yaw - jaw
@@ -159,6 +160,22 @@ class GraspSkill(gym.Env):
                                    period, yaw_phase)
         choices = {"jaw_yaw": jaw, "tip_height": tip_z - TABLE_TOP, "lift_speed": lift, "touchdown_speed": touchdown}
         return controller, choices
+
+    def prior_choices(self, obs: np.ndarray) -> dict[str, float]:
+        """The strategy's own choices for the object observed at the pre-grasp pose: the aligned
+        wrist yaw nearest the current one (yaw 0), its grasp height above the table, its speeds."""
+        e, st = self.inner, self.strategy
+        period, phase = e.alignment
+        return {
+            "jaw_yaw": yaw_error(float(obs[12]), period, phase),
+            "tip_height": grasp_tip_height(e.object_spec.height, e.design.length, st) - TABLE_TOP,
+            "lift_speed": st.lift_speed,
+            "touchdown_speed": st.touchdown_speed,
+        }
+
+    def action_for(self, choices: dict[str, float]) -> np.ndarray:
+        """The action that makes ``choices`` without the prior (each clipped to its range)."""
+        return np.array([self.ranges.action(name, choices[name]) for name in CHOICES], dtype=np.float64)
 
     def step(self, action):
         if self._obs is None:
