@@ -126,3 +126,17 @@ def test_env_skill_is_a_cell_option_with_its_own_action_and_checked_ranges():
         compose_config("env=skill", "env.ranges.tip_height=[0.1,0.0]")
     with pytest.raises(ConfigError, match=r"env.attempt_steps=0 is not allowed"):
         compose_config("env=skill", "env.attempt_steps=0")
+
+
+def test_the_choices_sweep_reports_every_choice_at_every_point_into_the_readme(tmp_path):
+    from kgad.tools.choices import BEGIN, END, main
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{BEGIN}\nold\n{END}\nrest\n")
+    assert main(["--tasks", "cube", "--designs", "graph", "--seeds", "1", "--points", "2", "--readme", str(readme),
+                 "sim.arm=floating"]) == 0
+    text = readme.read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| cube | graph |")]
+    assert [row.split(" | ")[2] for row in rows] == list(CHOICES) and "old" not in text
+    assert all(row.count("/1 (") == 2 for row in rows)  # two points of one attempt each
+    assert "| jaw_yaw | -45°" in text and text.startswith("intro\n") and text.endswith("rest\n")
