@@ -11,6 +11,7 @@ import sys
 import pytest
 from mlflow.tracking import MlflowClient
 
+from kgad.pipeline.config import compose_dict
 from kgad.tracking.contract import RUN
 
 #: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
@@ -48,21 +49,17 @@ def test_a_sweep_under_a_cluster_launcher_records_every_cell_once_under_its_pare
     assert not (home / ".ray").exists()  # Ray's token went to the sweep's folder
 
 
-def test_the_slurm_launcher_composes_with_a_core_per_collector_process(compose_cfg):
-    from hydra import compose
-
-    cfg = compose(config_name="config", overrides=["hydra/launcher=slurm", "budget=paper"], return_hydra_config=True)
+def test_the_slurm_launcher_composes_with_a_core_per_collector_process():
+    cfg = compose_dict("hydra/launcher=slurm", "budget=paper", return_hydra_config=True)
     assert cfg.hydra.launcher._target_.endswith("SlurmLauncher")
     assert cfg.hydra.launcher.cpus_per_task == cfg.budget.train_workers == 2
 
 
-def test_the_default_sweep_launcher_runs_as_many_cells_as_the_cores_hold(compose_cfg, monkeypatch):
-    from hydra import compose
-
+def test_the_default_sweep_launcher_runs_as_many_cells_as_the_cores_hold(monkeypatch):
     from kgad.pipeline.config import parallel_cells
 
     monkeypatch.setattr("os.sched_getaffinity", lambda pid: set(range(8)))
     assert (parallel_cells(1), parallel_cells(2), parallel_cells(3), parallel_cells(16)) == (8, 4, 2, 1)
-    cfg = compose(config_name="config", overrides=["budget=paper"], return_hydra_config=True)
+    cfg = compose_dict("budget=paper", return_hydra_config=True)
     assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
     assert cfg.hydra.launcher.n_jobs == 4  # 8 cores, 2 collector processes per paper cell

@@ -105,7 +105,7 @@ def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finis
 
 WRITER = textwrap.dedent("""
     import sys, time
-    from kgad.tracking import cell_run
+    from kgad.tracking.store import cell_run
     time.sleep(max(0.0, float(sys.argv[2]) - time.time()))  # start together
     with cell_run(sys.argv[1], "together", "writer") as run:
         run.log_metrics({"x": 1.0})

@@ -297,8 +297,9 @@ def typed(cfg: DictConfig) -> Config:
     return obj
 
 
-def compose_dict(*overrides: str, conf_dir: Path = CONF_DIR) -> DictConfig:
-    """The root config composed from ``conf_dir`` with ``overrides``, outside a Hydra app (tools, tests)."""
+def compose_dict(*overrides: str, conf_dir: Path = CONF_DIR, return_hydra_config: bool = False) -> DictConfig:
+    """The root config composed from ``conf_dir`` with ``overrides``, outside a Hydra app (tools,
+    tests); with ``return_hydra_config`` its ``hydra`` node too (the launcher's settings)."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
@@ -306,7 +307,7 @@ def compose_dict(*overrides: str, conf_dir: Path = CONF_DIR) -> DictConfig:
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
-            return compose(config_name="config", overrides=list(overrides))
+            return compose(config_name="config", overrides=list(overrides), return_hydra_config=return_hydra_config)
     finally:
         GlobalHydra.instance().clear()
 
