@@ -122,7 +122,7 @@ class KGPriorConfig:
 class BudgetConfig:
     """How much a cell trains and evaluates."""
 
-    name: str = MISSING  #: smoke, quick, paper or long.
+    name: str = MISSING  #: smoke, quick, screen, paper or long.
     total_frames: int = MISSING  #: environment steps of training.
     frames_per_batch: int = MISSING  #: environment steps per PPO update.
     eval_episodes: int = MISSING  #: evaluation episodes (the paper's 10).

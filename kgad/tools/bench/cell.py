@@ -10,8 +10,11 @@ Two parts, both on this machine at this moment:
    top of those calls: IK, target interpolation, observation, contacts, reward. Measuring inside
    the step keeps the scene identical; a separate bare run after a reset would time a resting
    object without contacts and understate the physics. Also the floating arm's speed-up.
+3. **Grasp attempts** (``env=skill``), for each task and arm: attempts per second at the grasp
+   strategy's own choices, the physics seconds per attempt and the env's overhead over them
+   (the planned sequence, observations, contacts, reward). Skip with ``--no-attempts``.
 
-The last stdout line is JSON. Usage: ``python -m kgad.tools.bench.cell [--env-only] [hydra overrides]``.
+The last stdout line is JSON. Usage: ``python -m kgad.tools.bench.cell [--env-only] [--no-attempts] [hydra overrides]``.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ from kgad.pipeline.resolve import resolve_cell
 
 #: env.step calls timed per arm in part 2.
 ENV_STEPS = 3000
+#: Grasp attempts timed per task and arm in part 3.
+ATTEMPTS = 20
 
 
 def time_raw_substeps(make_env, substeps: int, seed: int = 0) -> float:
@@ -77,13 +82,37 @@ def time_env_step(make_env, strategy: GraspStrategy, steps: int = ENV_STEPS, see
     }
 
 
+def time_attempts(cfg: Config, attempts: int = ATTEMPTS) -> dict[str, float]:
+    """Grasp attempts of the skill env at the strategy's own choices (the prior, action 0),
+    against the stepSimulation calls inside them."""
+    import numpy as np
+
+    from kgad.pipeline.envs import make_env_factory
+
+    env = make_env_factory(cfg, resolve_cell(cfg))()
+    wall = physics = 0.0
+    steps = successes = 0
+    for seed in range(attempts):
+        env.reset(seed=seed)
+        p0, t = env.unwrapped.physics_time, time.perf_counter()  # type: ignore[attr-defined]
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        wall += time.perf_counter() - t
+        physics += env.unwrapped.physics_time - p0  # type: ignore[attr-defined]
+        steps += int(info["steps"])
+        successes += int(info["success"])
+    env.close()
+    return {"attempts_per_s": attempts / wall, "physics_s_per_attempt": physics / attempts,
+            "overhead": wall / physics - 1.0, "steps_per_attempt": steps / attempts,
+            "success_rate": successes / attempts}
+
+
 def _compose(argv: list[str], tmp: str) -> Config:
     return compose_config("budget=quick", f"tracking.uri=sqlite:///{tmp}/bench.db", "tracking.experiment=bench", *argv)
 
 
 def main(argv: list[str]) -> dict[str, Any]:
-    env_only = "--env-only" in argv
-    argv = [a for a in argv if a != "--env-only"]
+    env_only, no_attempts = "--env-only" in argv, "--no-attempts" in argv
+    argv = [a for a in argv if a not in ("--env-only", "--no-attempts")]
     report: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="kgad-bench-") as tmp:
         cfg = _compose(argv, tmp)
@@ -125,6 +154,18 @@ def main(argv: list[str]) -> dict[str, Any]:
             )
         report["floating_speedup"] = report["kuka"]["env_step_ms"] / report["floating"]["env_step_ms"]
         print(f"  floating arm is {report['floating_speedup']:.2f}x faster per env.step than the KUKA", flush=True)
+        if not no_attempts:
+            print(f"\ngrasp attempts (env=skill, kg_prior=on, the strategy's own choices, {ATTEMPTS} each):")
+            report["attempts"] = {}
+            for task in ("egg", "cube", "gear"):
+                for arm in ("kuka", "floating"):
+                    t = time_attempts(_compose([*argv, f"task={task}", "env=skill", "kg_prior=on", f"sim.arm={arm}"],
+                                               tmp))
+                    report["attempts"][f"{task}/{arm}"] = t
+                    print(f"  {task:5s} {arm:9s} {t['attempts_per_s']:6.2f} attempts/s  physics "
+                          f"{t['physics_s_per_attempt']:6.3f} s/attempt  overhead {100 * t['overhead']:5.1f}%  "
+                          f"(goal <= 10%)  {t['steps_per_attempt']:.0f} steps, success {t['success_rate']:.0%}",
+                          flush=True)
     print(json.dumps(report), flush=True)
     return report
 
