@@ -140,3 +140,21 @@ def test_the_choices_sweep_reports_every_choice_at_every_point_into_the_readme(t
     assert [row.split(" | ")[2] for row in rows] == list(CHOICES) and "old" not in text
     assert all(row.count("/1 (") == 2 for row in rows)  # two points of one attempt each
     assert "| jaw_yaw | -45°" in text and text.startswith("intro\n") and text.endswith("rest\n")
+
+
+@pytest.mark.slow
+def test_a_short_ppo_training_on_the_skill_env_beats_the_untrained_policy_on_the_gear():
+    """Without the prior the untrained policy picks the ranges' centres, whose fingertips (3 cm up)
+    miss the gear; 64 attempts of PPO find a grasp that holds, scored on the same 10 attempts."""
+    from kgad.algos import evaluate, train
+    from kgad.algos.evaluation import ZeroAction
+    from kgad.pipeline.envs import EVAL, TRAIN
+
+    cfg = compose_config("task=gear", "env=skill", "kg_prior=off", "sim.arm=floating", "env.attempt_steps=200")
+    res = resolve_cell(cfg)
+    trained = train(make_env_factory(cfg, res, TRAIN), cfg.algo, total_frames=64, frames_per_batch=32, seed=0,
+                    workers=1, progress=False)
+    make_eval = make_env_factory(cfg, res, EVAL)
+    learned = evaluate(make_eval, trained.actor, episodes=1, grasps=10, seed=0, workers=1)
+    untrained = evaluate(make_eval, ZeroAction(len(CHOICES)), episodes=1, grasps=10, seed=0, workers=1)
+    assert untrained.success_rate <= 0.2 and learned.success_rate >= untrained.success_rate + 0.5
