@@ -62,7 +62,7 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.tools.bench.sweep)
 	$(PY) -m kgad.tools.bench.sweep --cells 4 --jobs 2 --rounds 2
 
-TABLES := learners_cube ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline
+TABLES := learners_cube ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms
 
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.reports.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.tracking.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi

@@ -1,0 +1,22 @@
+# @package _global_
+# One step, one grasp (env=skill): PPO without knowledge (kg_prior=off) and with it (on: the graph's
+# design and the action prior) on each task at that arm's design, three training seeds, at the
+# paper's budget of 40,960 attempts and its evaluation (10 x 200 attempts): 18 cells, each ~1-2 h
+# on 2 cores at today's per-attempt cost (the README's choices section). The evaluation also
+# scores the prior alone on the same attempts in the on arm (metrics base/*).
+# Run: python -m kgad.run experiment=skill_arms (one cell: add task=..., kg_prior=..., seed=... and hydra.mode=RUN)
+defaults:
+  - override /env: skill
+  - override /algo: ppo
+  - override /budget: paper
+
+tracking:
+  experiment: skill_arms
+
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      task: egg,cube,gear
+      kg_prior: "off,on"
+      seed: 1,2,3
