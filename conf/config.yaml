@@ -3,7 +3,7 @@ defaults:
   - config_schema
   - schema/thresholds@task.thresholds   # the task's event thresholds and design-check facts (kgad/envs/task.py)
   - task: egg
-  - env: control
+  - env: skill           # one step = one grasp attempt (env=control: one 20 Hz robot command)
   - algo: ppo
   - parameter: length
   - design: none

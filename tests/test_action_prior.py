@@ -185,7 +185,7 @@ def test_the_switch_puts_the_base_controller_in_both_the_training_and_the_evalua
     from kgad.pipeline.resolve import resolve_cell
 
     for on in (True, False):
-        cfg = typed_cfg("task=cube", "sim.arm=floating", f"kg_prior.action_prior={str(on).lower()}")
+        cfg = typed_cfg("task=cube", "env=control", "sim.arm=floating", f"kg_prior.action_prior={str(on).lower()}")
         res = resolve_cell(cfg)
         for purpose in (TRAIN, EVAL):
             env = make_env_factory(cfg, res, purpose)()

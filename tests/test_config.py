@@ -88,15 +88,17 @@ def test_curve_points_fall_on_every_n_frames_before_the_end(compose_cfg, monkeyp
     from kgad.algos import EvalResult, TrainResult
 
     calls = []
-    monkeypatch.setattr(cell, "evaluate", lambda *a, **k: calls.append(k["grasps"]) or EvalResult(
+    monkeypatch.setattr(cell, "evaluate", lambda *a, **k: calls.append((k["grasps"], k["seed"])) or EvalResult(
         avg_reward=-4.0, std_reward=0.0, success_rate=0.5, lift_rate=1.0, grasps=k["grasps"]))
     hook = cell.curve_evaluator(compose_cfg("budget=paper"), lambda: None)  # type: ignore[arg-type,return-value]
     result = TrainResult(actor=None)  # type: ignore[arg-type]
-    for frames in range(1024, 40960 + 1, 1024):
+    for frames in range(0, 40960 + 1, 1024):  # 0: the learners' call before training
         result.frames = frames
         hook(result)
-    assert [f for f, _ in result.curves["eval/success_rate"]] == [8192, 16384, 24576, 32768]  # 40960: the final's
-    assert calls == [20] * 4 and result.curves["eval/grasp_reward"][0] == (8192, -0.2)
+    # 0: the untrained policy; 40960: the final evaluation's
+    assert [f for f, _ in result.curves["eval/success_rate"]] == list(range(0, 40960, 4096))
+    # the same 50 attempts at every point (one seed), apart from the final evaluation's
+    assert calls == [(50, cell.CURVE_SEED_OFFSET)] * 10 and result.curves["eval/grasp_reward"][1] == (4096, -0.08)
 
 
 def test_importing_the_config_schemas_does_not_import_the_physics_engine_or_torch():

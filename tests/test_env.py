@@ -366,7 +366,7 @@ def test_kg_prior_on_and_off_evaluate_the_same_design_in_the_same_env():
                              "design.friction=0.7", "design.stroke=0.1", "sim.arm=floating")
         envs[prior] = make_env_factory(cfg, resolve_cell(cfg))()
     try:
-        on, off = envs["on"].unwrapped, envs["off"].unwrapped
+        on, off = (envs[p].inner for p in ("on", "off"))  # the grasp attempts' control-level env
         assert on.design == off.design
         assert (on.pregrasp == off.pregrasp).all()
         assert (on.place_target == off.place_target).all()

@@ -19,10 +19,10 @@ from kgad.pipeline.resolve import resolve_cell
 def test_a_short_ppo_training_beats_the_untrained_policy_on_the_task_terms(typed_cfg):
     """kg_prior=off (no base controller, no graph reward): the untrained policy's mode is an action
     near zero, so its gripper stays where it starts and the approach terms charge the whole
-    distance to the egg on every step. 8 batches of PPO are enough to move towards it; the two
+    distance to the egg on every step. On env=control, 8 batches of PPO are enough to move towards it; the two
     policies are scored on the same 10 seeded attempts by the one evaluation yardstick, and only its
     task terms (approach, alignment, contact, lift, move, place, damage, drop) count here."""
-    cfg = typed_cfg("task=egg", "kg_prior=off", "budget=quick", "seed=1")
+    cfg = typed_cfg("task=egg", "kg_prior=off", "env=control", "budget=quick", "seed=1")
     res = resolve_cell(cfg)
     make_env, make_eval_env = make_env_factory(cfg, res, TRAIN), make_env_factory(cfg, res, EVAL)
     trained = train(make_env, cfg.algo, total_frames=8192, frames_per_batch=1024, seed=cfg.seed, progress=False)

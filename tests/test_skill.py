@@ -62,6 +62,28 @@ def test_an_attempts_reward_is_the_sum_of_its_control_level_rewards_and_terms():
     assert sum(info["reward_terms"].values()) == pytest.approx(reward, abs=1e-6)
 
 
+def test_an_attempt_ends_once_its_jaws_close_on_nothing_with_the_outcome_of_running_on():
+    """Fingertips 6 cm above the table close over the gear (2 cm tall): no hold ever comes. The
+    attempt ends after close_steps (the screw drive's full stroke twice over, plus the squeeze)
+    and fails, as the same attempt run on to the step limit does, 390 idle steps later."""
+    skill = skill_for("gear", prior=False)
+    action = np.array([0.0, 1.0, 0.0, 0.0])  # the tip height at the top of its range
+    try:
+        e = skill.inner
+        travel_steps = (0.5 * e.design.stroke / e.facts.closing_speed) / 0.05  # 20 Hz control
+        assert skill.close_steps == math.ceil(2 * travel_steps) + skill.strategy.squeeze_steps
+        skill.reset(seed=3)
+        _, reward, _, _, info = skill.step(action)
+        obs, _ = skill.reset(seed=3)
+        controller, _ = skill.plan(action, obs)
+        _, ran_on, steps = control_attempt(skill.env, controller, seed=3)
+    finally:
+        skill.close()
+    assert info["attempt_end"] == "closed_without_hold" and not info["success"] and not ran_on["success"]
+    assert info["steps"] < skill.close_steps + 40 and steps == skill.inner.max_episode_steps
+    assert ran_on["lifted"] == info["lifted"] is False
+
+
 def test_jaws_turned_off_the_cubes_faces_fail_where_the_prior_succeeds():
     """The jaw yaw is a choice that matters: 45 degrees off the cube's faces the pads meet its edges."""
     skill = skill_for("cube", True, "sim.arm=kuka")
@@ -121,7 +143,8 @@ def test_env_skill_is_a_cell_option_with_its_own_action_and_checked_ranges():
         assert env.action_space.shape == (action_dim(cfg),) == (len(CHOICES),)
     finally:
         env.close()
-    assert action_dim(compose_config()) == 5  # the control-level command
+    assert action_dim(compose_config()) == len(CHOICES)  # the default: one step, one grasp
+    assert action_dim(compose_config("env=control")) == 5  # the control-level command
     with pytest.raises(ConfigError, match=r"env.ranges.tip_height=\[0.1, 0.0\] is not allowed"):
         compose_config("env=skill", "env.ranges.tip_height=[0.1,0.0]")
     with pytest.raises(ConfigError, match=r"env.attempt_steps=0 is not allowed"):

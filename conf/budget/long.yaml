@@ -8,4 +8,4 @@ total_frames: 409600     # 10 x the paper's 40,960 (400 batches of 1024)
 frames_per_batch: 1024
 eval_episodes: 10
 eval_grasps: 200
-eval_every: 40960       # a learning-curve point every paper budget (budget.curve_grasps attempts)
+eval_every: 40960       # a learning-curve point every paper budget

@@ -3,9 +3,9 @@ defaults:
   - /schema/budget@_here_
 
 name: smoke
-total_frames: 256
-frames_per_batch: 128
+total_frames: 32
+frames_per_batch: 16
 eval_episodes: 1
 eval_grasps: 2
 max_episode_steps: 40
-train_workers: 1         # starting worker processes would cost more than the 256 frames
+train_workers: 1         # starting worker processes would cost more than the 32 steps

@@ -5,6 +5,7 @@
 # so the ablation fits a 2-core machine; every arm is scored on the same attempts.
 # Run: python -m kgad.run experiment=mechanisms
 defaults:
+  - override /env: control   # archived runs: the control-level formulation, before env=skill was the default
   - override /algo: ppo
   - override /budget: paper
 

@@ -7,6 +7,7 @@
 # Run: make ppo-baseline
 #   (= python -m kgad.run experiment=ppo_baseline $(python -m kgad.reports.tables --experiment ppo_search --best))
 defaults:
+  - override /env: control   # archived runs: the control-level formulation, before env=skill was the default
   - override /task: cube
   - override /algo: ppo
   - override /kg_prior: "off"

@@ -5,6 +5,7 @@
 # 10 x 200), the base controller alone scored on the same attempts.
 # Run: python -m kgad.run experiment=ppo_lr
 defaults:
+  - override /env: control   # archived runs: the control-level formulation, before env=skill was the default
   - override /task: cube
   - override /algo: ppo
   - override /kg_prior: "on"

@@ -9,6 +9,7 @@
 # (experiment=ppo_baseline).
 # Run: python -m kgad.run experiment=ppo_search
 defaults:
+  - override /env: control   # archived runs: the control-level formulation, before env=skill was the default
   - override /task: cube
   - override /algo: ppo
   - override /kg_prior: "off"

@@ -5,6 +5,7 @@
 # (metrics base/*), so what the learner adds is measured.
 # Run: python -m kgad.run experiment=ppo_tasks
 defaults:
+  - override /env: control   # archived runs: the control-level formulation, before env=skill was the default
   - override /algo: ppo
   - override /kg_prior: "on"
   - override /budget: paper

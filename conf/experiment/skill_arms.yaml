@@ -6,7 +6,6 @@
 # scores the prior alone on the same attempts in the on arm (metrics base/*).
 # Run: python -m kgad.run experiment=skill_arms (one cell: add task=..., kg_prior=..., seed=... and hydra.mode=RUN)
 defaults:
-  - override /env: skill
   - override /algo: ppo
   - override /budget: paper
 

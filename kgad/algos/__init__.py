@@ -47,7 +47,8 @@ def train(
     """Train the learner ``algo.name`` with the hyperparameters ``algo``, with its
     ``torch_threads`` intra-op threads (:func:`kgad.algos.runtime.torch_threads`), its frames
     collected by ``workers`` processes (:mod:`kgad.algos.collect`). ``on_batch(result)`` is called
-    after every batch's update (the actor is ``result.actor``)."""
+    once before training (0 frames: the untrained policy) and after every batch's update (the
+    actor is ``result.actor``)."""
     from kgad.algos.offpolicy import train_offpolicy
     from kgad.algos.ppo import train_ppo
     from kgad.algos.runtime import torch_threads

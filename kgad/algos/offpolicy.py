@@ -108,6 +108,8 @@ def train_offpolicy(
                                total_frames=total_frames, seed=seed, init_random_frames=cfg.init_random_frames, env=env)
 
     result, clock = TrainResult(actor=actor), PhysicsClock()  # type: ignore[arg-type]
+    if on_batch is not None:  # at 0 frames: the untrained policy (a learning curve's first point)
+        on_batch(result)
     tic = time.perf_counter()
     with running(collector):  # the workers stop whatever happens
         for data in collector:

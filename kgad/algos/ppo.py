@@ -200,6 +200,8 @@ def train_ppo(
     log_prob_key = loss_module.tensor_keys.sample_log_prob
 
     result, clock = TrainResult(actor=actor), PhysicsClock()
+    if on_batch is not None:  # at 0 frames: the untrained policy (a learning curve's first point)
+        on_batch(result)
     tic = time.perf_counter()
     n_minibatches = max(1, frames_per_batch // cfg.minibatch_size)
     with running(collector):  # the workers stop whatever happens

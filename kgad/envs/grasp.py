@@ -102,7 +102,7 @@ from kgad.envs.task import (
 )
 from kgad.facts import GripperFacts, ObjectSpec
 from kgad.sim import frames
-from kgad.sim.client import Sim
+from kgad.sim.client import TIMESTEP, Sim
 from kgad.sim.objects import wrap_angle
 from kgad.sim.robots import make_robot
 from kgad.sim.scene import TABLE_TOP
@@ -178,6 +178,7 @@ class GraspEnv(gym.Env):
         self.arm = arm
         self.max_delta = MAX_DELTA
         self.max_yaw_delta = MAX_YAW_DELTA
+        self.control_period = SUBSTEPS * TIMESTEP  #: seconds per control step (1/20 s)
 
         # -- world: the robot and the task ----------------------------------------------------
         self.sim = Sim(substeps=SUBSTEPS, gui=render_mode == "human")

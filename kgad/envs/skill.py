@@ -25,7 +25,10 @@ zero is the scripted probe exactly.
 
 Observation: the control-level env's 15-D observation at the pre-grasp pose. ``info``: the
 attempt's last control-level info (success, lifted, damage, slip, peak_force, ...) plus
-``steps`` (its control steps) and ``reward_terms`` summed over the attempt.
+``steps`` (its control steps), ``reward_terms`` summed over the attempt and ``attempt_end`` (why
+it ended, :data:`ATTEMPT_ENDS`: an attempt ends with the task, or once its planned sequence is
+over -- the jaws closed without a hold for :attr:`GraspSkill.close_steps`, or the gripper
+retreated and the object had :data:`SETTLE_STEPS` to settle -- or at ``env.attempt_steps``).
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from typing import TYPE_CHECKING, Any, cast
 import gymnasium as gym
 import numpy as np
 
-from kgad.envs.scripted import ScriptedGrasp, grasp_tip_height
+from kgad.envs.scripted import CLOSE, RETREAT, ScriptedGrasp, grasp_tip_height
 from kgad.facts import GraspStrategy
 from kgad.sim.objects import wrap_angle, yaw_error
 from kgad.sim.scene import TABLE_TOP
@@ -49,6 +52,12 @@ if TYPE_CHECKING:
 
 #: The free choices of an attempt, in action order.
 CHOICES: tuple[str, ...] = ("jaw_yaw", "tip_height", "lift_speed", "touchdown_speed")
+#: Control steps the object gets to come to rest once the gripper retreats: a placed object is
+#: detected within 4 (measured), one released off its place never is, so the attempt is over.
+SETTLE_STEPS = 10
+#: Why an attempt ended (``info["attempt_end"]``): the task's own end (placed, damaged, dropped),
+#: the jaws closed without a hold, the sequence done and the object settled, or the step limit.
+ATTEMPT_ENDS: tuple[str, ...] = ("task", "closed_without_hold", "retreated", "step_limit")
 
 
 @dataclass(frozen=True)
@@ -173,6 +182,14 @@ class GraspSkill(gym.Env):
             "touchdown_speed": st.touchdown_speed,
         }
 
+    @property
+    def close_steps(self) -> int:
+        """Control steps the jaws may close without holding the object before the attempt is over:
+        twice the time the screw drive takes over the whole stroke, plus the strategy's squeeze."""
+        e = self.inner
+        travel = 0.5 * e.design.stroke / e.facts.closing_speed  # each finger's half stroke [s]
+        return math.ceil(2.0 * travel / e.control_period) + int(self.strategy.squeeze_steps)
+
     def action_for(self, choices: dict[str, float]) -> np.ndarray:
         """The action that makes ``choices`` without the prior (each clipped to its range)."""
         return np.array([self.ranges.action(name, choices[name]) for name in CHOICES], dtype=np.float64)
@@ -186,14 +203,22 @@ class GraspSkill(gym.Env):
         terms: dict[str, float] = {}
         info: dict[str, Any] = {}
         terminated = truncated = False
-        while not (terminated or truncated):
+        end, phase, in_phase, close_steps = "", policy.phase, 0, self.close_steps
+        while not end:
             obs, reward, terminated, truncated, info = self.env.step(policy(obs))
             total += float(reward)
             steps += 1
             for k, v in info["reward_terms"].items():
                 terms[k] = terms.get(k, 0.0) + float(v)
+            in_phase, phase = (in_phase + 1 if policy.phase == phase else 1), policy.phase
+            # the planned sequence is over when the task ends, the jaws have closed on nothing, or
+            # the gripper has retreated and the object settled: idle steps would only cost time
+            end = ("task" if terminated else "step_limit" if truncated
+                   else "closed_without_hold" if phase == CLOSE and in_phase >= close_steps
+                   else "retreated" if phase == RETREAT and in_phase >= SETTLE_STEPS else "")
         self._obs = None  # an attempt per episode: the next one starts from a reset
-        info = {**info, "steps": steps, "reward_terms": terms, **{f"choice_{k}": v for k, v in choices.items()}}
+        info = {**info, "steps": steps, "reward_terms": terms, "attempt_end": end,
+                **{f"choice_{k}": v for k, v in choices.items()}}
         return obs, total, True, False, info
 
     def render(self):

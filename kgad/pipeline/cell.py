@@ -43,20 +43,22 @@ CURVE_METRICS: tuple[str, ...] = (RUN.success_rate, RUN.lift_rate, RUN.damage_ra
 
 def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callable[[TrainResult], None] | None:
     """The learners' ``on_batch`` hook that evaluates the policy every ``budget.eval_every`` frames
-    on ``budget.curve_grasps`` fresh attempts (the evaluation yardstick, its own seeds) and adds
+    on the same ``budget.curve_grasps`` attempts each time (the evaluation yardstick, a fixed set of
+    seeds apart from the final evaluation's, so the points differ by the policy alone) and adds
     :data:`CURVE_METRICS` to the training curves at those frames; None if ``eval_every`` is 0. The
-    last point is the final evaluation's, so none is taken at the end of training."""
+    last point is the final evaluation's, so none is taken at the end of training; the first is
+    the untrained policy's, at 0 frames (the learners call ``on_batch`` once before training)."""
     every, total = int(cfg.budget.eval_every), int(cfg.budget.total_frames)  # checked: kgad.pipeline.config.check
     if every == 0:
         return None
     next_at = [every]
 
     def on_batch(result: TrainResult) -> None:
-        if result.frames < next_at[0] or result.frames >= total:
+        if result.frames >= total or 0 < result.frames < next_at[0]:
             return
         next_at[0] = (result.frames // every + 1) * every
         ev = evaluate(make_eval_env, result.actor, episodes=1, grasps=int(cfg.budget.curve_grasps),
-                      seed=cfg.seed + CURVE_SEED_OFFSET + result.frames, workers=1)
+                      seed=cfg.seed + CURVE_SEED_OFFSET, workers=1)
         metrics = ev.metrics()
         for name in CURVE_METRICS:
             result.add(name, result.frames, metrics[name])
@@ -64,7 +66,7 @@ def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callab
     return on_batch
 
 
-#: Learning-curve evaluations take their seeds here (then + frames), apart from the final evaluation's.
+#: Learning-curve evaluations take their seeds from here on, apart from the final evaluation's.
 CURVE_SEED_OFFSET = 500_000
 
 

@@ -123,7 +123,7 @@ class BudgetConfig:
     """How much a cell trains and evaluates."""
 
     name: str = MISSING  #: smoke, quick, screen, paper or long.
-    total_frames: int = MISSING  #: environment steps of training.
+    total_frames: int = MISSING  #: environment steps of training (grasp attempts with env=skill).
     frames_per_batch: int = MISSING  #: environment steps per PPO update.
     eval_episodes: int = MISSING  #: evaluation episodes (the paper's 10).
     eval_grasps: int = MISSING  #: grasps per evaluation episode, summed into its reward (the paper's 200).
@@ -136,10 +136,10 @@ class BudgetConfig:
     #: workers are seeded differently, so the result depends on it (unlike eval_workers).
     train_workers: int = 2
     #: a learning-curve evaluation every this many training frames (0: none): eval/success_rate,
-    #: lift_rate, damage_rate and grasp_reward at those frames, on curve_grasps fresh attempts
-    #: (the final evaluation, on the full protocol, is the series' last point).
+    #: lift_rate, damage_rate and grasp_reward at those frames, on the same curve_grasps attempts
+    #: each time (a fixed set, apart from the final evaluation's; that is the series' last point).
     eval_every: int = 0
-    curve_grasps: int = 20  #: grasp attempts of each learning-curve evaluation.
+    curve_grasps: int = 50  #: grasp attempts of each learning-curve evaluation.
 
 
 class Arm(enum.Enum):

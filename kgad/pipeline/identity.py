@@ -25,7 +25,7 @@ def mechanisms_of(cfg: Config) -> str:
 
 
 def tags_of(cfg: Config) -> dict[str, object]:
-    """The tags that say which cell a run is (task, learner, parameter, knowledge, budget, seed)."""
+    """The tags that say which cell a run is (task, learner, parameter, knowledge, budget, env, seed)."""
     return {
         RUN.task: cfg.task.name,
         RUN.algo: cfg.algo.name,
@@ -35,6 +35,7 @@ def tags_of(cfg: Config) -> dict[str, object]:
         RUN.value: cfg.parameter.value,
         RUN.seed: cfg.seed,
         RUN.budget: cfg.budget.name,
+        RUN.env: cfg.env.name,
         # the knowledge that reached the cell (write-back records it with its experience)
         RUN.mechanisms: mechanisms_of(cfg),
         **{RUN.mechanism(m): bool(getattr(cfg.kg_prior, m)) for m in MECHANISMS},

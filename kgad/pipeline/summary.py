@@ -16,11 +16,12 @@ if TYPE_CHECKING:
 SUCCEEDS_AT = 0.8
 
 
-def verdict(ev: EvalResult, action_prior: bool) -> str:
+def verdict(ev: EvalResult, action_prior: bool, skill: bool = False) -> str:
     """One line saying whether the trained policy does the task (success rate >= :data:`SUCCEEDS_AT`)."""
     attempts = f"{round(ev.success_rate * ev.grasps * max(1, len(ev.episode_rewards)))} of " \
                f"{ev.grasps * max(1, len(ev.episode_rewards))} evaluation attempts"
-    who = "the trained policy (base controller + learned correction)" if action_prior else "the trained policy"
+    prior = "the grasp strategy's choices" if skill else "base controller"
+    who = f"the trained policy ({prior} + learned correction)" if action_prior else "the trained policy"
     if ev.success_rate >= SUCCEEDS_AT:
         return f"result: {who} SUCCEEDS: grasp, lift, move and place in {attempts}"
     return f"result: {who} does NOT do the task: it succeeds in {attempts} (below {SUCCEEDS_AT:.0%})"
@@ -50,22 +51,24 @@ def print_summary(cfg: Config, out: CellOutcome) -> None:
             f" {mark} {name:<9}{value:10.4g}  {res.sources[name]:<9} [{b.lower:.4g}, {b.upper:.4g}]  "
             f"lower: {b.lower_constraint}; upper: {b.upper_constraint}"
         )
-    other = max(0.0, tr.wall_time - tr.physics_time - tr.learn_time)
+    skill = cfg.env.name == "skill"
+    unit = "attempts" if skill else "frames"
+    base_name = "the prior alone (the strategy's own choices" if skill else "base controller alone (action_prior"
     lines += [
         f"evaluation: avg reward {ev.avg_reward:.3f} (std {ev.std_reward:.3f}) over {cfg.budget.eval_episodes} "
         f"episodes x {cfg.budget.eval_grasps} grasps (the config's reward, generic design-cost ranges) = "
         f"task {ev.task_reward:.3f} + design {ev.design_cost:.3f} + action {ev.action_cost:.3f}; "
         f"success rate {ev.success_rate:.2%}; lift rate {ev.lift_rate:.2%}; damage rate {ev.damage_rate:.2%}; "
         f"slip rate {ev.slip_rate:.2%}; mean peak force {ev.peak_force:.1f} N",
-        *([f"base controller alone (action_prior; the same attempts): avg reward {out.base.avg_reward:.3f}, "
+        *([f"{base_name}; the same attempts): avg reward {out.base.avg_reward:.3f}, "
            f"success rate {out.base.success_rate:.2%}, lift rate {out.base.lift_rate:.2%}; the policy "
            f"{'adds' if ev.avg_reward >= out.base.avg_reward else 'loses'} "
-           f"{ev.avg_reward - out.base.avg_reward:+.3f} reward"] if out.base is not None else []),
-        f"wall time {out.wall_time:.1f} s: training {tr.wall_time:.1f} s ({tr.frames} frames = simulation "
-        f"{tr.physics_time:.1f} s + learning {tr.learn_time:.1f} s + env/policy/TorchRL overhead {other:.1f} s), "
-        f"evaluation {ev.wall_time:.1f} s ({ev.steps} steps on {ev.workers} process(es), simulation "
-        f"{ev.physics_time:.1f} s summed over them), logging {out.logging_time:.1f} s",
-        verdict(ev, cfg.kg_prior.action_prior),
+           f"{abs(ev.avg_reward - out.base.avg_reward):.3f} reward"] if out.base is not None else []),
+        f"wall time {out.wall_time:.1f} s: training {tr.wall_time:.1f} s ({tr.frames} {unit}; simulation "
+        f"{tr.physics_time:.1f} s summed over {cfg.budget.train_workers} worker(s), learning {tr.learn_time:.1f} s), "
+        f"evaluation {ev.wall_time:.1f} s ({ev.steps} {'attempts' if skill else 'steps'} on {ev.workers} "
+        f"process(es), simulation {ev.physics_time:.1f} s summed over them), logging {out.logging_time:.1f} s",
+        verdict(ev, cfg.kg_prior.action_prior, skill),
         f"MLflow run {out.run_id} in {cfg.tracking.uri} (experiment '{cfg.tracking.experiment}'); "
         f"open the UI with: {ui_command(cfg.tracking.uri)}",
     ]

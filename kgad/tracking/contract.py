@@ -19,6 +19,7 @@ class RunContract:
     kg_prior: str = "kg_prior"
     mechanisms: str = "mechanisms"
     budget: str = "budget"
+    env: str = "env"  #: what one step of the learner is: control (a 20 Hz command) or skill (a grasp attempt)
     seed: str = "seed"
     bin: str = "bin"
     value: str = "value"  #: the swept parameter's value in the cell (SI units)
