@@ -62,11 +62,12 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.tools.bench.sweep)
 	$(PY) -m kgad.tools.bench.sweep --cells 4 --jobs 2 --rounds 2
 
-TABLES := learners_cube ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms
+TABLES := learners_cube ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms skill_learners
 
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.reports.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.tracking.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
 	for e in $(TABLES); do $(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
+	$(PY) -m kgad.reports.curves --tracking-uri $(TRACKING_URI) --experiment skill_arms --readme README.md --figure experiments/figures/skill_arms_curves.png --missing-ok
 
 ppo-baseline: $(STAMP)  ## plain PPO on the cube at the best setting of experiment=ppo_search (read from its runs in $(TRACKING_URI)), 3 seeds x budget=paper,long
 	$(PY) -m kgad.run experiment=ppo_baseline tracking.uri=$(TRACKING_URI) $$($(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment ppo_search --best)

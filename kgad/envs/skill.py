@@ -1,4 +1,4 @@
-"""``kgad/GraspSkill-v0``: one step = one whole grasp attempt, the action its planned sequence's free choices.
+"""The grasp-level env (`GraspSkill`): one step = one whole grasp attempt, the action its planned sequence's free choices.
 
 The paper's formulation (a parameterized-action MDP, as MAPLE's behaviour primitives): from the
 pre-grasp pose the arm runs the planned sequence -- align over the observed object, descend,

@@ -158,7 +158,7 @@ class EnvConfig:
     """Which environment a cell trains and evaluates on: what one step of the learner is."""
 
     #: control: one step = one 20 Hz robot command (kgad/Grasp-v0); skill: one step = one whole
-    #: grasp attempt, the action its planned sequence's free choices (kgad/GraspSkill-v0).
+    #: grasp attempt, the action its planned sequence's free choices (kgad.envs.skill.GraspSkill).
     name: str = MISSING
     #: skill: the generic ranges the action maps over (schema: kgad.envs.skill.SkillRanges); control: null.
     ranges: Any = None

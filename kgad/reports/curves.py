@@ -1,0 +1,282 @@
+"""Learning curves of an experiment's arms, from the logged runs: ``python -m kgad.reports.curves``.
+
+Every FINISHED cell logs its evaluation success rate and grasp reward against training attempts
+(steps): the untrained policy at 0, a point every ``budget.eval_every`` on one fixed set of
+``budget.curve_grasps`` attempts, and the final evaluation (the full protocol) last. Cells are
+grouped into arms by the tags :mod:`kgad.reports.tables` groups rows by. Per arm, over its seeds
+(mean, and the 95% confidence half-width of Student's t where there are two or more):
+
+- untrained and final success, and the gain between them in points;
+- convergence: the attempts at the first point after which the grasp reward stays within
+  :data:`CONVERGED` of its final value;
+- the area under the success curve, normalised by the attempts (the mean success while learning);
+- the prior alone (``base/success_rate``: the strategy's own choices on the final evaluation's
+  attempts), where the arm has one.
+
+Per task with both a ``kg_prior=off`` and an ``on`` arm: the attempts at which the ``on`` arm's
+mean reward first reaches the ``off`` arm's final mean reward, beside the ``off`` arm's
+convergence. ``--figure PATH`` draws each task's arms, the seeds' mean success and grasp reward
+with the band between their lowest and highest. ``--readme`` rewrites the README between the
+markers of ``<experiment>_curves``. The last stdout line is JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kgad.reports.readme import markers, write_between
+from kgad.reports.tables import GROUP_TAGS
+from kgad.tracking.contract import RUN
+from kgad.tracking.uri import DEFAULT_URI
+
+#: A curve has converged from the first point after which its reward stays this close to its final value.
+CONVERGED = 0.05
+#: The curves read from each run.
+SERIES: tuple[str, ...] = (RUN.success_rate, RUN.grasp_reward)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One cell's learning curve: attempts (steps) and, at each, the evaluation success and grasp reward."""
+
+    seed: str
+    steps: tuple[int, ...]
+    success: tuple[float, ...]
+    reward: tuple[float, ...]
+    base_success: float | None = None  #: the prior alone, on the final evaluation's attempts
+
+
+def convergence_step(steps: tuple[int, ...], values: tuple[float, ...], tol: float = CONVERGED) -> int:
+    """The step of the first point from which every later value lies within ``tol`` x |final| of
+    the final value (the last step if only the last point does)."""
+    final = values[-1]
+    first = len(values) - 1
+    for i in range(len(values) - 1, -1, -1):
+        if abs(values[i] - final) > tol * abs(final):
+            break
+        first = i
+    return steps[first]
+
+
+def area(steps: tuple[int, ...], values: tuple[float, ...]) -> float:
+    """The trapezoid area under the curve divided by its span of steps (the mean value over it)."""
+    if len(steps) < 2 or steps[-1] == steps[0]:
+        return float(values[-1])
+    x, y = np.asarray(steps, dtype=float), np.asarray(values, dtype=float)
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)) / (x[-1] - x[0]))
+
+
+def first_reaching(steps: tuple[int, ...], values: tuple[float, ...], level: float) -> int | None:
+    """The first step whose value is at least ``level`` (None if none is)."""
+    return next((s for s, v in zip(steps, values, strict=True) if v >= level), None)
+
+
+def mean_ci(values: list[float]) -> tuple[float, float | None]:
+    """The mean and the half-width of its 95% confidence interval (Student's t; None for one value)."""
+    from scipy import stats
+
+    mean = float(np.mean(values))
+    if len(values) < 2:
+        return mean, None
+    half = float(stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / math.sqrt(len(values)))
+    return mean, half
+
+
+@dataclass
+class Arm:
+    """One group of replicate cells and their curves."""
+
+    group: dict[str, str]
+    curves: list[Curve]
+
+    @property
+    def name(self) -> str:
+        return f"{self.group[RUN.task]} kg_prior={self.group[RUN.kg_prior]}"
+
+    def stats(self) -> dict[str, tuple[float, float | None]]:
+        """Each statistic's mean and 95% half-width over the seeds."""
+        per_seed: dict[str, list[float]] = {"untrained": [], "final": [], "gain": [], "convergence": [], "auc": []}
+        for c in self.curves:
+            per_seed["untrained"].append(c.success[0] if c.steps[0] == 0 else float("nan"))
+            per_seed["final"].append(c.success[-1])
+            per_seed["gain"].append(c.success[-1] - per_seed["untrained"][-1])
+            per_seed["convergence"].append(float(convergence_step(c.steps, c.reward)))
+            per_seed["auc"].append(area(c.steps, c.success))
+        base = [c.base_success for c in self.curves if c.base_success is not None]
+        if base:
+            per_seed["prior"] = base
+        return {k: mean_ci(v) for k, v in per_seed.items()}
+
+    def mean_curve(self) -> tuple[tuple[int, ...], tuple[float, ...], tuple[float, ...]]:
+        """The steps all seeds share, and the mean success and reward there."""
+        steps = sorted(set.intersection(*(set(c.steps) for c in self.curves)))
+        success = [float(np.mean([c.success[c.steps.index(s)] for c in self.curves])) for s in steps]
+        reward = [float(np.mean([c.reward[c.steps.index(s)] for c in self.curves])) for s in steps]
+        return tuple(steps), tuple(success), tuple(reward)
+
+
+def arms(uri: str, experiment: str) -> list[Arm]:
+    """The experiment's arms (FINISHED cells with a learning curve), sorted by their tags."""
+    from mlflow.tracking import MlflowClient
+
+
+    if uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
+        raise SystemExit(f"kgad.reports.curves: --tracking-uri {uri} names no SQLite file")
+    client = MlflowClient(tracking_uri=uri)
+    found = client.get_experiment_by_name(experiment)
+    if found is None:
+        raise SystemExit(f"kgad.reports.curves: no experiment {experiment!r} in {uri}")
+    groups: dict[tuple[str, ...], list[Curve]] = {}
+    for run in client.search_runs([found.experiment_id], max_results=50_000):
+        if RUN.sweep in run.data.tags or run.info.status != "FINISHED":
+            continue
+        history = {name: {m.step: m.value for m in client.get_metric_history(run.info.run_id, name)}
+                   for name in SERIES}
+        steps = sorted(set(history[RUN.success_rate]) & set(history[RUN.grasp_reward]))
+        if len(steps) < 2:
+            continue  # no learning curve (eval_every 0)
+        key = tuple(run.data.tags.get(t, "") for t in GROUP_TAGS)
+        groups.setdefault(key, []).append(Curve(
+            seed=run.data.tags.get(RUN.seed, "?"), steps=tuple(steps),
+            success=tuple(history[RUN.success_rate][s] for s in steps),
+            reward=tuple(history[RUN.grasp_reward][s] for s in steps),
+            base_success=run.data.metrics.get(RUN.base(RUN.success_rate)),
+        ))
+    return [Arm(dict(zip(GROUP_TAGS, key, strict=True)), sorted(groups[key], key=lambda c: (len(c.seed), c.seed)))
+            for key in sorted(groups)]
+
+
+def _cell(value: tuple[float, float | None], fmt: str) -> str:
+    mean, half = value
+    if math.isnan(mean):
+        return "-"
+    return f"{mean:{fmt}}" + (f" ± {half:{fmt}}" if half is not None else "")
+
+
+def markdown(table: list[Arm]) -> str:
+    """Per arm: seeds, untrained, final and prior success, the gain, convergence and the area
+    (mean ± 95% half-width over seeds; no half-width for one seed); then each task's knowledge
+    speed-up (the attempts at which kg_prior=on first reaches kg_prior=off's final reward)."""
+    head = ["task", "kg_prior", "budget", "seeds", "untrained success", "final success", "gain (points)",
+            "prior alone", "converged at (attempts)", "mean success while learning"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for arm in table:
+        s = arm.stats()
+        pct = {k: (v[0] * 100, None if v[1] is None else v[1] * 100) for k, v in s.items()
+               if k in ("untrained", "final", "gain", "prior", "auc")}
+        lines.append("| " + " | ".join([
+            arm.group[RUN.task], arm.group[RUN.kg_prior], arm.group[RUN.budget],
+            ",".join(c.seed for c in arm.curves), _cell(pct["untrained"], ".0f") + "%",
+            _cell(pct["final"], ".1f") + "%", _cell(pct["gain"], ".0f"),
+            (_cell(pct["prior"], ".1f") + "%") if "prior" in pct else "-",
+            _cell(s["convergence"], ".0f"), _cell(pct["auc"], ".1f") + "%",
+        ]) + " |")
+    speedups = knowledge_speedups(table)
+    if speedups:
+        lines += ["", "| task | budget | off's final grasp reward | on reaches it at (attempts) | off converged at "
+                  "(attempts) | ratio |", "|---|---|---|---|---|---|"]
+        for sp in speedups:
+            reach = "never" if sp["on_reaches_at"] is None else f"{sp['on_reaches_at']:.0f}"
+            ratio = "-" if sp["ratio"] is None else f"{sp['ratio']:.2f}"
+            lines.append(f"| {sp['task']} | {sp['budget']} | {sp['off_final_reward']:.2f} | {reach} | "
+                         f"{sp['off_converged_at']:.0f} | {ratio} |")
+    return "\n".join(lines)
+
+
+def knowledge_speedups(table: list[Arm]) -> list[dict[str, Any]]:
+    """Per task and budget with both arms: the off arm's final mean reward, the attempts at which
+    the on arm's mean reward first reaches it, the off arm's mean convergence, and their ratio."""
+    by = {(a.group[RUN.task], a.group[RUN.budget], a.group[RUN.kg_prior]): a for a in table}
+    out = []
+    for (task, budget, prior), off in sorted(by.items()):
+        on = by.get((task, budget, "on"))
+        if prior != "off" or on is None:
+            continue
+        _, _, off_reward = off.mean_curve()
+        steps, _, on_reward = on.mean_curve()
+        reach = first_reaching(steps, on_reward, off_reward[-1])
+        converged = off.stats()["convergence"][0]
+        out.append({"task": task, "budget": budget, "off_final_reward": off_reward[-1], "on_reaches_at": reach,
+                    "off_converged_at": converged,
+                    "ratio": None if reach is None or converged == 0 else reach / converged})
+    return out
+
+
+def figure(table: list[Arm], path: Path, title: str) -> Path:
+    """Each task's arms against attempts: success (top) and grasp reward (bottom), the seeds' mean
+    with the band between their lowest and highest."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = sorted({a.group[RUN.task] for a in table})
+    fig, axes = plt.subplots(2, max(1, len(tasks)), figsize=(4.2 * max(1, len(tasks)), 6), squeeze=False)
+    for col, task in enumerate(tasks):
+        for arm in (a for a in table if a.group[RUN.task] == task):
+            steps = sorted(set.intersection(*(set(c.steps) for c in arm.curves)))
+            label = f"kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}, {len(arm.curves)} seed(s))"
+            for row, attr in ((0, "success"), (1, "reward")):
+                ys = np.array([[getattr(c, attr)[c.steps.index(s)] for s in steps] for c in arm.curves])
+                line, = axes[row][col].plot(steps, ys.mean(axis=0), marker="o", markersize=3, label=label)
+                axes[row][col].fill_between(steps, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
+        axes[0][col].set_title(task)
+        axes[0][col].set_ylabel("evaluation success")
+        axes[1][col].set_ylabel("grasp reward")
+        for row in (0, 1):
+            axes[row][col].set_xlabel("training attempts")
+            axes[row][col].grid(alpha=0.3)
+        axes[0][col].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="python -m kgad.reports.curves", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--tracking-uri", default=DEFAULT_URI)
+    parser.add_argument("--experiment", default="skill_arms")
+    parser.add_argument("--readme", type=Path)
+    parser.add_argument("--figure", type=Path)
+    parser.add_argument("--missing-ok", action="store_true",
+                        help="an experiment the store lacks leaves the README and figure as they are (exit 0)")
+    args = parser.parse_args(argv)
+    try:
+        table = arms(args.tracking_uri, args.experiment)
+    except SystemExit as err:
+        if not args.missing_ok:
+            raise
+        print(f"{err} (left as it is)", file=sys.stderr)
+        print(json.dumps({"experiment": args.experiment, "missing": True}))
+        return 0
+    text = markdown(table)
+    if args.readme:
+        write_between(args.readme, *curve_markers(args.experiment), text, "kgad.reports.curves")
+    if args.figure and table:
+        figure(table, args.figure, f"{args.experiment}: evaluation on a fixed set of attempts while training")
+    print(text)
+    print(json.dumps({"arms": [{**a.group, "curves": [asdict(c) for c in a.curves]} for a in table],
+                      "speedups": knowledge_speedups(table)}, allow_nan=False, default=str))
+    return 0
+
+
+def curve_markers(experiment: str) -> tuple[str, str]:
+    """The README markers of an experiment's learning-curve statistics."""
+    _, end = markers(f"{experiment}_curves")
+    return (f"<!-- table:{experiment}_curves:begin (generated by python -m kgad.reports.curves --experiment "
+            f"{experiment} --readme README.md) -->", end)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,74 @@
+"""Learning-curve statistics from logged runs: convergence, area, confidence, and the knowledge
+speed-up, on curves with answers known by hand, read back from a real MLflow store."""
+
+from __future__ import annotations
+
+import pytest
+
+from kgad.reports import curves
+from kgad.tracking import store
+from kgad.tracking.contract import RUN
+
+
+def test_convergence_is_the_first_point_after_which_the_reward_stays_within_5_percent():
+    steps = (0, 1000, 2000, 3000, 4000, 5000)
+    # final 14.0: within 5% is [13.3, 14.7]; 13.5 at 2000 is in, but 12.0 at 3000 is not
+    assert curves.convergence_step(steps, (-5.0, 10.0, 13.5, 12.0, 14.2, 14.0)) == 4000
+    assert curves.convergence_step(steps, (-5.0, 10.0, 13.5, 13.4, 14.2, 14.0)) == 2000
+    assert curves.convergence_step(steps, (14.0,) * 6) == 0  # flat from the start
+    assert curves.convergence_step(steps, (0.0, 0.0, 0.0, 0.0, 0.0, 14.0)) == 5000
+
+
+def test_area_is_the_mean_value_over_the_span_and_the_ci_is_students_t():
+    assert curves.area((0, 1, 3), (0.0, 1.0, 1.0)) == pytest.approx((0.5 + 2.0) / 3)
+    mean, half = curves.mean_ci([1.0, 3.0])
+    assert mean == 2.0 and half == pytest.approx(12.7062, abs=1e-3)  # t(0.975, 1 dof) x s/sqrt(2), s = sqrt(2)
+    assert curves.mean_ci([0.5]) == (0.5, None)  # one seed: no interval
+
+
+def _log(uri: str, prior: str, seed: int, points: list[tuple[int, float, float]], base: float | None = None) -> None:
+    with store.cell_run(uri, "arms", f"gear-{prior}-s{seed}") as run:
+        run.set_tags({RUN.task: "gear", RUN.algo: "ppo", RUN.kg_prior: prior, RUN.budget: "screen",
+                      RUN.seed: seed, RUN.mechanisms: "none" if prior == "off" else "bounds"})
+        run.log_series([(RUN.success_rate, s, step) for step, s, _ in points]
+                       + [(RUN.grasp_reward, r, step) for step, _, r in points])
+        if base is not None:
+            run.log_metrics({RUN.base(RUN.success_rate): base}, step=points[-1][0])
+
+
+def test_arms_are_read_from_the_store_and_the_on_arm_reaches_the_off_arms_final_reward(tmp_path):
+    uri = f"sqlite:///{tmp_path}/c.db"
+    for seed, late in ((1, 13.0), (2, 15.0)):  # off: 0% untrained, converges at 4000 (mean 14.0 from there)
+        _log(uri, "off", seed, [(0, 0.0, -20.0), (2000, 0.5, 5.0), (4000, 1.0, late), (6000, 1.0, late)])
+    for seed in (1, 2):  # on: the prior already succeeds; its mean reward 14.0 first at 2000
+        _log(uri, "on", seed, [(0, 1.0, 12.0), (2000, 1.0, 14.0), (4000, 1.0, 14.5), (6000, 1.0, 14.5)], base=1.0)
+    table = curves.arms(uri, "arms")
+    assert [a.group[RUN.kg_prior] for a in table] == ["off", "on"]
+    off = table[0].stats()
+    assert off["untrained"] == (0.0, 0.0) and off["final"][0] == 1.0 and off["gain"][0] == 1.0
+    assert off["convergence"][0] == 4000.0
+    assert off["auc"][0] == pytest.approx((0.25 + 0.75 + 1.0) * 2000 / 6000)
+    assert "prior" not in off and table[1].stats()["prior"] == (1.0, 0.0)
+    (speedup,) = curves.knowledge_speedups(table)
+    assert speedup["off_final_reward"] == 14.0 and speedup["on_reaches_at"] == 2000 and speedup["ratio"] == 0.5
+    text = curves.markdown(table)
+    assert "| gear | off | screen | 1,2 | 0 ± 0% | 100.0 ± 0.0% |" in text and "| gear | screen | 14.00 | 2000 |" in text
+    png = curves.figure(table, tmp_path / "fig" / "curves.png", "test")
+    assert png.stat().st_size > 10_000
+
+
+def test_a_missing_store_is_refused_naming_it(tmp_path):
+    with pytest.raises(SystemExit, match="names no SQLite file"):
+        curves.arms(f"sqlite:///{tmp_path}/none.db", "arms")
+    assert not (tmp_path / "none.db").exists()
+
+
+def test_the_readme_has_the_markers_make_reproduce_tables_writes_the_curves_between():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    recipe = (root / "Makefile").read_text()
+    assert "kgad.reports.curves" in recipe and "--experiment skill_arms" in recipe
+    begin, end = curves.curve_markers("skill_arms")
+    readme = (root / "README.md").read_text()
+    assert begin in readme and end in readme and readme.index(begin) < readme.index(end)
