@@ -72,3 +72,12 @@ def test_the_readme_has_the_markers_make_reproduce_tables_writes_the_curves_betw
     begin, end = curves.curve_markers("skill_arms")
     readme = (root / "README.md").read_text()
     assert begin in readme and end in readme and readme.index(begin) < readme.index(end)
+
+
+def test_a_curve_without_its_untrained_point_reports_no_gain_or_area():
+    """Runs logged before the learners evaluated at 0 frames start at the first eval_every: their
+    untrained success, gain and area are unknown ("-"), not taken from the first trained point."""
+    arm = curves.Arm({t: "" for t in curves.GROUP_TAGS} | {RUN.task: "gear", RUN.kg_prior: "off", RUN.budget: "screen"},
+                     [curves.Curve("1", (2048, 4096), (1.0, 1.0), (14.2, 14.4))])
+    row = curves.markdown([arm]).splitlines()[2]
+    assert row == "| gear | off | screen | 1 | - | 100.0% | - | - | 2048 | - |"

@@ -109,7 +109,7 @@ class Arm:
             per_seed["final"].append(c.success[-1])
             per_seed["gain"].append(c.success[-1] - per_seed["untrained"][-1])
             per_seed["convergence"].append(float(convergence_step(c.steps, c.reward)))
-            per_seed["auc"].append(area(c.steps, c.success))
+            per_seed["auc"].append(area(c.steps, c.success) if c.steps[0] == 0 else float("nan"))  # from 0 only
         base = [c.base_success for c in self.curves if c.base_success is not None]
         if base:
             per_seed["prior"] = base
@@ -154,11 +154,13 @@ def arms(uri: str, experiment: str) -> list[Arm]:
             for key in sorted(groups)]
 
 
-def _cell(value: tuple[float, float | None], fmt: str) -> str:
+def _cell(value: tuple[float, float | None], fmt: str, unit: str = "") -> str:
+    """``mean ± half`` (no half-width for one seed); "-" where a seed lacks the value (a curve
+    logged without its untrained point, before the learners called ``on_batch`` at 0 frames)."""
     mean, half = value
     if math.isnan(mean):
         return "-"
-    return f"{mean:{fmt}}" + (f" ± {half:{fmt}}" if half is not None else "")
+    return f"{mean:{fmt}}" + (f" ± {half:{fmt}}" if half is not None else "") + unit
 
 
 def markdown(table: list[Arm]) -> str:
@@ -174,10 +176,10 @@ def markdown(table: list[Arm]) -> str:
                if k in ("untrained", "final", "gain", "prior", "auc")}
         lines.append("| " + " | ".join([
             arm.group[RUN.task], arm.group[RUN.kg_prior], arm.group[RUN.budget],
-            ",".join(c.seed for c in arm.curves), _cell(pct["untrained"], ".0f") + "%",
-            _cell(pct["final"], ".1f") + "%", _cell(pct["gain"], ".0f"),
-            (_cell(pct["prior"], ".1f") + "%") if "prior" in pct else "-",
-            _cell(s["convergence"], ".0f"), _cell(pct["auc"], ".1f") + "%",
+            ",".join(c.seed for c in arm.curves), _cell(pct["untrained"], ".0f", "%"),
+            _cell(pct["final"], ".1f", "%"), _cell(pct["gain"], ".0f"),
+            _cell(pct["prior"], ".1f", "%") if "prior" in pct else "-",
+            _cell(s["convergence"], ".0f"), _cell(pct["auc"], ".1f", "%"),
         ]) + " |")
     speedups = knowledge_speedups(table)
     if speedups:
@@ -230,9 +232,11 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
                 axes[row][col].fill_between(steps, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
         axes[0][col].set_title(task)
         axes[0][col].set_ylabel("evaluation success")
+        axes[0][col].set_ylim(-0.05, 1.05)
         axes[1][col].set_ylabel("grasp reward")
         for row in (0, 1):
             axes[row][col].set_xlabel("training attempts")
+            axes[row][col].set_xlim(left=0)
             axes[row][col].grid(alpha=0.3)
         axes[0][col].legend(fontsize=7)
     fig.suptitle(title)

@@ -19,6 +19,7 @@ The last stdout line is JSON. Usage: ``python -m kgad.tools.bench.cell [--env-on
 
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 import tempfile
@@ -82,9 +83,10 @@ def time_env_step(make_env, strategy: GraspStrategy, steps: int = ENV_STEPS, see
     }
 
 
-def time_attempts(cfg: Config, attempts: int = ATTEMPTS) -> dict[str, float]:
-    """Grasp attempts of the skill env at the strategy's own choices (the prior, action 0),
-    against the stepSimulation calls inside them."""
+def time_attempts(cfg: Config, attempts: int = ATTEMPTS, random: bool = False) -> dict[str, float]:
+    """Grasp attempts of the skill env at the strategy's own choices (``kg_prior=on``: the prior,
+    action 0) or, ``random``, at uniform random actions (what an untrained learner tries; many
+    fail), against the stepSimulation calls inside them."""
     import numpy as np
 
     from kgad.pipeline.envs import make_env_factory
@@ -92,10 +94,13 @@ def time_attempts(cfg: Config, attempts: int = ATTEMPTS) -> dict[str, float]:
     env = make_env_factory(cfg, resolve_cell(cfg))()
     wall = physics = 0.0
     steps = successes = 0
+    rng = np.random.default_rng(0)
     for seed in range(attempts):
         env.reset(seed=seed)
+        shape = env.action_space.shape
+        action = rng.uniform(-1.0, 1.0, shape) if random else np.zeros(shape)
         p0, t = env.unwrapped.physics_time, time.perf_counter()  # type: ignore[attr-defined]
-        _, _, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        _, _, _, _, info = env.step(action.astype(np.float32))
         wall += time.perf_counter() - t
         physics += env.unwrapped.physics_time - p0  # type: ignore[attr-defined]
         steps += int(info["steps"])
@@ -155,14 +160,16 @@ def main(argv: list[str]) -> dict[str, Any]:
         report["floating_speedup"] = report["kuka"]["env_step_ms"] / report["floating"]["env_step_ms"]
         print(f"  floating arm is {report['floating_speedup']:.2f}x faster per env.step than the KUKA", flush=True)
         if not no_attempts:
-            print(f"\ngrasp attempts (env=skill, kg_prior=on, the strategy's own choices, {ATTEMPTS} each):")
+            print(f"\ngrasp attempts (env=skill; prior: kg_prior=on, the strategy's own choices; random: "
+                  f"kg_prior=off, uniform random actions; {ATTEMPTS} each):")
             report["attempts"] = {}
             for task in ("egg", "cube", "gear"):
-                for arm in ("kuka", "floating"):
-                    t = time_attempts(_compose([*argv, f"task={task}", "env=skill", "kg_prior=on", f"sim.arm={arm}"],
-                                               tmp))
-                    report["attempts"][f"{task}/{arm}"] = t
-                    print(f"  {task:5s} {arm:9s} {t['attempts_per_s']:6.2f} attempts/s  physics "
+                for arm, mode in itertools.product(("kuka", "floating"), ("prior", "random")):
+                    prior = "on" if mode == "prior" else "off"
+                    t = time_attempts(_compose([*argv, f"task={task}", "env=skill", f"kg_prior={prior}",
+                                                f"sim.arm={arm}"], tmp), random=mode == "random")
+                    report["attempts"][f"{task}/{arm}/{mode}"] = t
+                    print(f"  {task:5s} {arm:9s} {mode:6s} {t['attempts_per_s']:6.2f} attempts/s  physics "
                           f"{t['physics_s_per_attempt']:6.3f} s/attempt  overhead {100 * t['overhead']:5.1f}%  "
                           f"(goal <= 10%)  {t['steps_per_attempt']:.0f} steps, success {t['success_rate']:.0%}",
                           flush=True)
