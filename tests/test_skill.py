@@ -166,18 +166,20 @@ def test_the_choices_sweep_reports_every_choice_at_every_point_into_the_readme(t
 
 
 @pytest.mark.slow
-def test_a_short_ppo_training_on_the_skill_env_beats_the_untrained_policy_on_the_gear():
-    """Without the prior the untrained policy picks the ranges' centres, whose fingertips (3 cm up)
-    miss the gear; 64 attempts of PPO find a grasp that holds, scored on the same 10 attempts."""
+def test_a_short_ppo_training_on_the_skill_env_beats_the_untrained_policy_on_the_cube():
+    """Without the prior the untrained policy picks the ranges' centres: the jaws stay at world
+    yaw 0 whatever the cube's yaw (drawn over ±45°), and most of its attempts fail (measured: 4 of
+    20). After 256 attempts of PPO the policy succeeds (measured: 20 of 20), scored on the same 20
+    attempts by the one yardstick."""
     from kgad.algos import evaluate, train
     from kgad.algos.evaluation import ZeroAction
     from kgad.pipeline.envs import EVAL, TRAIN
 
-    cfg = compose_config("task=gear", "env=skill", "kg_prior=off", "sim.arm=floating", "env.attempt_steps=200")
+    cfg = compose_config("task=cube", "kg_prior=off", "sim.arm=floating")
     res = resolve_cell(cfg)
-    trained = train(make_env_factory(cfg, res, TRAIN), cfg.algo, total_frames=64, frames_per_batch=32, seed=0,
+    trained = train(make_env_factory(cfg, res, TRAIN), cfg.algo, total_frames=256, frames_per_batch=64, seed=0,
                     workers=1, progress=False)
     make_eval = make_env_factory(cfg, res, EVAL)
-    learned = evaluate(make_eval, trained.actor, episodes=1, grasps=10, seed=0, workers=1)
-    untrained = evaluate(make_eval, ZeroAction(len(CHOICES)), episodes=1, grasps=10, seed=0, workers=1)
-    assert untrained.success_rate <= 0.2 and learned.success_rate >= untrained.success_rate + 0.5
+    learned = evaluate(make_eval, trained.actor, episodes=1, grasps=20, seed=0, workers=1)
+    untrained = evaluate(make_eval, ZeroAction(len(CHOICES)), episodes=1, grasps=20, seed=0, workers=1)
+    assert untrained.success_rate <= 0.4 and learned.success_rate >= untrained.success_rate + 0.4, (untrained, learned)

@@ -1,9 +1,11 @@
 # @package _global_
 # One step, one grasp (env=skill): PPO without knowledge (kg_prior=off) and with it (on: the graph's
 # design and the action prior) on each task at that arm's design, three training seeds, at the
-# paper's budget of 40,960 attempts and its evaluation (10 x 200 attempts): 18 cells, each ~1-2 h
-# on 2 cores at today's per-attempt cost (the README's choices section). The evaluation also
-# scores the prior alone on the same attempts in the on arm (metrics base/*).
+# paper's budget of 40,960 attempts and its evaluation (10 x 200 attempts): 18 cells. Measured on
+# 2 cores (floating gripper, budget=screen, the other core partly busy): the egg's off cell 24 min
+# for 10,240 attempts + 2,000 evaluated, so a paper cell is ~1.5 h (egg) to ~3 h (gear); the
+# archived runs are at budget=screen. The evaluation also scores the prior alone on the same
+# attempts in the on arm (metrics base/*). kg_prior=design: the graph's design without the prior.
 # Run: python -m kgad.run experiment=skill_arms (one cell: add task=..., kg_prior=..., seed=... and hydra.mode=RUN)
 defaults:
   - override /algo: ppo

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from kgad.reports.readme import markers, write_between
-from kgad.reports.tables import GROUP_TAGS
+from kgad.reports.tables import GROUP_TAGS, cell_runs
 from kgad.tracking.contract import RUN
 from kgad.tracking.uri import DEFAULT_URI
 
@@ -125,18 +125,10 @@ class Arm:
 
 def arms(uri: str, experiment: str) -> list[Arm]:
     """The experiment's arms (FINISHED cells with a learning curve), sorted by their tags."""
-    from mlflow.tracking import MlflowClient
-
-
-    if uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
-        raise SystemExit(f"kgad.reports.curves: --tracking-uri {uri} names no SQLite file")
-    client = MlflowClient(tracking_uri=uri)
-    found = client.get_experiment_by_name(experiment)
-    if found is None:
-        raise SystemExit(f"kgad.reports.curves: no experiment {experiment!r} in {uri}")
+    client, runs = cell_runs(uri, experiment, "kgad.reports.curves")
     groups: dict[tuple[str, ...], list[Curve]] = {}
-    for run in client.search_runs([found.experiment_id], max_results=50_000):
-        if RUN.sweep in run.data.tags or run.info.status != "FINISHED":
+    for run in runs:
+        if run.info.status != "FINISHED":
             continue
         history = {name: {m.step: m.value for m in client.get_metric_history(run.info.run_id, name)}
                    for name in SERIES}

@@ -21,6 +21,7 @@ import json
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -95,19 +96,26 @@ def overrides(row: Row) -> str:
     return " ".join(f"{k}={fmt.get(row.group[k], row.group[k])}" for k in varied)
 
 
-def rows(uri: str, experiment: str) -> list[Row]:
-    """The experiment's rows, sorted by their group tags."""
+def cell_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables") -> tuple[Any, list]:
+    """The MLflow client of ``uri`` and the experiment's cell runs (a sweep's parent run is no
+    cell); SystemExit, naming ``tool``, for a SQLite file that does not exist (none is created)
+    or an experiment the store lacks."""
     from mlflow.tracking import MlflowClient
 
     if uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
-        raise SystemExit(f"kgad.reports.tables: --tracking-uri {uri} names no SQLite file (nothing to read; "
+        raise SystemExit(f"{tool}: --tracking-uri {uri} names no SQLite file (nothing to read; "
                          f"the cells write to tracking.uri, default {DEFAULT_URI})")
     client = MlflowClient(tracking_uri=uri)
     found = client.get_experiment_by_name(experiment)
     if found is None:
-        raise SystemExit(f"kgad.reports.tables: no experiment {experiment!r} in {uri}")
-    found_runs = [r for r in client.search_runs([found.experiment_id], max_results=50_000)
-                  if RUN.sweep not in r.data.tags]  # a sweep's parent run is no cell
+        raise SystemExit(f"{tool}: no experiment {experiment!r} in {uri}")
+    return client, [r for r in client.search_runs([found.experiment_id], max_results=50_000)
+                    if RUN.sweep not in r.data.tags]
+
+
+def rows(uri: str, experiment: str) -> list[Row]:
+    """The experiment's rows, sorted by their group tags."""
+    _, found_runs = cell_runs(uri, experiment)
     split = split_params(found_runs)
     names = (*GROUP_TAGS, *split)
     groups: dict[tuple[str, ...], list] = {}
