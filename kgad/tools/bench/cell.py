@@ -97,7 +97,7 @@ def time_attempts(cfg: Config, attempts: int = ATTEMPTS, random: bool = False) -
     rng = np.random.default_rng(0)
     for seed in range(attempts):
         env.reset(seed=seed)
-        shape = env.action_space.shape
+        shape = tuple(env.action_space.shape or ())
         action = rng.uniform(-1.0, 1.0, shape) if random else np.zeros(shape)
         p0, t = env.unwrapped.physics_time, time.perf_counter()  # type: ignore[attr-defined]
         _, _, _, _, info = env.step(action.astype(np.float32))
