@@ -186,13 +186,14 @@ def markdown(table: list[Arm]) -> str:
 
 
 def knowledge_speedups(table: list[Arm]) -> list[dict[str, Any]]:
-    """Per task and budget with both arms: the off arm's final mean reward, the attempts at which
-    the on arm's mean reward first reaches it, the off arm's mean convergence, and their ratio."""
-    by = {(a.group[RUN.task], a.group[RUN.budget], a.group[RUN.kg_prior]): a for a in table}
+    """Per task and budget with both arms (``kg_prior=off``, no mechanism, and ``kg_prior=on``; a
+    single mechanism's arm is neither): the off arm's final mean reward, the attempts at which the
+    on arm's mean reward first reaches it, the off arm's mean convergence, and their ratio."""
+    by = {(a.group[RUN.task], a.group[RUN.budget], a.group[RUN.kg_prior], a.group[RUN.mechanisms]): a for a in table}
     out = []
-    for (task, budget, prior), off in sorted(by.items()):
-        on = by.get((task, budget, "on"))
-        if prior != "off" or on is None:
+    for (task, budget, prior, mechanisms), off in sorted(by.items()):
+        on = next((a for k, a in by.items() if k[:3] == (task, budget, "on")), None)
+        if (prior, mechanisms) != ("off", "none") or on is None:
             continue
         _, _, off_reward = off.mean_curve()
         steps, _, on_reward = on.mean_curve()
