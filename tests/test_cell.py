@@ -42,18 +42,19 @@ def runs(tmp_path: Path) -> list:
 
 
 def test_smoke_cell_leaves_a_finished_run_with_eval_reward(tmp_path):
-    proc = run_cli(tmp_path, "task=cube", "parameter=force", "parameter.bin=4", "budget.eval_every=128",
+    proc = run_cli(tmp_path, "task=cube", "parameter=force", "parameter.bin=4", "budget.eval_every=16",
                    "budget.curve_grasps=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     (run,) = runs(tmp_path)
     assert run.info.status == "FINISHED"
     assert "eval/avg_reward" in run.data.metrics and "eval/success_rate" in run.data.metrics
-    # learning curves: a curve evaluation at 128 frames, the final evaluation at the end (256)
+    # learning curves: the untrained policy (0), a curve evaluation at 16 attempts, the final
+    # evaluation at the end (32)
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     for name in ("eval/success_rate", "eval/grasp_reward"):
-        assert [m.step for m in client.get_metric_history(run.info.run_id, name)] == [128, 256]
-    assert [m.step for m in client.get_metric_history(run.info.run_id, "train/frames")] == [256]
-    assert run.data.metrics["train/frames"] == 256
+        assert [m.step for m in client.get_metric_history(run.info.run_id, name)] == [0, 16, 32]
+    assert [m.step for m in client.get_metric_history(run.info.run_id, "train/frames")] == [32]
+    assert run.data.metrics["train/frames"] == 32 and run.data.tags["env"] == "skill"
     tags = run.data.tags
     assert (tags["task"], tags["algo"], tags["parameter"], tags["kg_prior"], tags["bin"]) == (
         "cube", "ppo", "force", "on", "4",
@@ -109,7 +110,7 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path, compose_cfg):
     assert proc.returncode == 0, proc.stderr[-3000:]
     sweep = runs(tmp_path)
     assert [r.info.status for r in sweep] == ["FINISHED"] * 3
-    assert {r.data.metrics["train/frames"] for r in sweep} == {256.0}
+    assert {r.data.metrics["train/frames"] for r in sweep} == {32.0}
     best = max(sweep, key=lambda r: r.data.metrics["eval/avg_reward"])
     update = subprocess.run(
         [sys.executable, "-m", "kgad.reports.writeback", "--from-mlflow", "test",
@@ -117,9 +118,9 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path, compose_cfg):
         capture_output=True, text=True, timeout=300,
     )
     # smoke cells are no evidence at the default threshold (the paper's budget) ...
-    assert update.returncode == 1 and "trained 256..256 frames, fewer than the 40960 required" in update.stderr
+    assert update.returncode == 1 and "trained 32..32 frames, fewer than the 40960 required" in update.stderr
     update = subprocess.run(  # ... but are when the threshold is lowered to them
-        [sys.executable, "-m", "kgad.reports.writeback", "--from-mlflow", "test", "--min-frames", "256",
+        [sys.executable, "-m", "kgad.reports.writeback", "--from-mlflow", "test", "--min-frames", "32",
          "--tracking-uri", f"sqlite:///{tmp_path}/mlflow.db", "--graph", str(graph)],
         capture_output=True, text=True, timeout=300,
     )
@@ -154,8 +155,8 @@ def test_sweep_written_back_guides_the_next_cell(tmp_path, compose_cfg):
 @pytest.mark.parametrize("algo", ["sac", pytest.param("td3", marks=pytest.mark.full),
                                   pytest.param("ddpg", marks=pytest.mark.full)])
 def test_a_smoke_cell_of_each_off_policy_learner_finishes(tmp_path, algo):
-    proc = run_cli(tmp_path, "task=gear", f"algo={algo}", "algo.init_random_frames=128", "sim.arm=floating",
-                   "sim.gif=false")
+    proc = run_cli(tmp_path, "task=gear", f"algo={algo}", "algo.init_random_frames=16", "algo.batch_size=16",
+                   "sim.arm=floating", "sim.gif=false")
     assert proc.returncode == 0, proc.stderr[-3000:]
     (run,) = runs(tmp_path)
     assert run.info.status == "FINISHED" and run.data.tags["algo"] == algo
