@@ -36,7 +36,7 @@ LAUNCHERS = {"basic": ["hydra/launcher=basic", "budget.train_workers=2"],
 def sweep(tmp_path: Path, launcher: str = "basic") -> subprocess.Popen[str]:
     """4 cells of 4 batches each."""
     args = [sys.executable, "-m", "kgad.run", "-m", f"seed={','.join(map(str, SEEDS))}", "budget=smoke",
-            "budget.total_frames=512", "sim.gif=false", "quiet=true",
+            "budget.total_frames=64", "sim.arm=floating", "sim.gif=false", "quiet=true",
             f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep",
             f"hydra.sweep.dir={tmp_path}/multirun", *LAUNCHERS[launcher]]
     return subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
