@@ -202,7 +202,6 @@ class GraspSkill(gym.Env):
         total, steps = 0.0, 0
         terms: dict[str, float] = {}
         info: dict[str, Any] = {}
-        terminated = truncated = False
         end, phase, in_phase, close_steps = "", policy.phase, 0, self.close_steps
         while not end:
             obs, reward, terminated, truncated, info = self.env.step(policy(obs))

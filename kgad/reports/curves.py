@@ -115,12 +115,16 @@ class Arm:
             per_seed["prior"] = base
         return {k: mean_ci(v) for k, v in per_seed.items()}
 
+    def at_shared_steps(self, attr: str) -> tuple[list[int], np.ndarray]:
+        """The steps all seeds share, and each seed's ``attr`` ("success" or "reward") there (seeds x steps)."""
+        steps = sorted(set.intersection(*(set(c.steps) for c in self.curves)))
+        return steps, np.array([[getattr(c, attr)[c.steps.index(s)] for s in steps] for c in self.curves])
+
     def mean_curve(self) -> tuple[tuple[int, ...], tuple[float, ...], tuple[float, ...]]:
         """The steps all seeds share, and the mean success and reward there."""
-        steps = sorted(set.intersection(*(set(c.steps) for c in self.curves)))
-        success = [float(np.mean([c.success[c.steps.index(s)] for c in self.curves])) for s in steps]
-        reward = [float(np.mean([c.reward[c.steps.index(s)] for c in self.curves])) for s in steps]
-        return tuple(steps), tuple(success), tuple(reward)
+        steps, success = self.at_shared_steps("success")
+        _, reward = self.at_shared_steps("reward")
+        return tuple(steps), tuple(map(float, success.mean(axis=0))), tuple(map(float, reward.mean(axis=0)))
 
 
 def arms(uri: str, experiment: str) -> list[Arm]:
@@ -217,10 +221,9 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
     fig, axes = plt.subplots(2, max(1, len(tasks)), figsize=(4.2 * max(1, len(tasks)), 6), squeeze=False)
     for col, task in enumerate(tasks):
         for arm in (a for a in table if a.group[RUN.task] == task):
-            steps = sorted(set.intersection(*(set(c.steps) for c in arm.curves)))
             label = f"kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}, {len(arm.curves)} seed(s))"
             for row, attr in ((0, "success"), (1, "reward")):
-                ys = np.array([[getattr(c, attr)[c.steps.index(s)] for s in steps] for c in arm.curves])
+                steps, ys = arm.at_shared_steps(attr)
                 line, = axes[row][col].plot(steps, ys.mean(axis=0), marker="o", markersize=3, label=label)
                 axes[row][col].fill_between(steps, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
         axes[0][col].set_title(task)
