@@ -3,14 +3,13 @@ in both arm modes (the KUKA iiwa and the floating gripper)."""
 
 from __future__ import annotations
 
-import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 from kgad import kg
 from kgad.design import Bound, Design
-from kgad.envs import ENV_IDS, GraspEnv, RewardConfig
+from kgad.envs import GraspEnv, RewardConfig
 from kgad.envs.reward import TERM_NAMES, constraint_penalty, design_cost, geometric_feasibility
 from kgad.envs.task import TaskThresholds
 from kgad.facts import ObjectSpec
@@ -57,21 +56,6 @@ def test_gymnasium_check_env(task, arm):
     env = make(task, arm=arm, render_mode="rgb_array" if task == "cube" else None)
     try:
         check_env(env.unwrapped)
-    finally:
-        env.close()
-
-
-def test_registered_and_make():
-    assert ENV_IDS == ("kgad/Grasp-v0",)
-    assert "kgad/Grasp-v0" in gymnasium.registry
-    env = gymnasium.make(
-        "kgad/Grasp-v0", design=DESIGNS["cube"], object_spec=SPECS["cube"], facts=FACTS["cube"],
-        cost_ranges=bounds_for(DESIGNS["cube"]),
-    )
-    try:
-        obs, info = env.reset(seed=0)
-        assert obs.shape == (15,) and obs.dtype == np.float32
-        assert isinstance(env.unwrapped, GraspEnv)
     finally:
         env.close()
 

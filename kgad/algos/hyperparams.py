@@ -26,6 +26,10 @@ class PPOConfig:
     num_epochs: int = 4  #: passes over each collected batch.
     gamma: float = 0.99  #: discount factor.
     gae_lambda: float = 0.95  #: GAE lambda.
+    #: normalise each batch's advantages to zero mean and unit variance (TorchRL's GAE
+    #: ``average_gae``; common PPO practice, not the paper's). Where nearly every attempt succeeds
+    #: it blows the cost terms' small spread up to unit scale (the cube's collapse, README).
+    normalize_advantage: bool = True
     clip_epsilon: float = 0.2  #: PPO ratio clipping range.
     entropy_coef: float = 1.0e-3  #: entropy bonus coefficient.
     critic_coef: float = 0.5  #: value-loss coefficient.

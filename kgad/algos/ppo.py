@@ -179,7 +179,8 @@ def train_ppo(
     )
     with torch.no_grad():  # initialise lazy shapes
         actor(env.reset())
-    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=True)
+    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic,
+                    average_gae=cfg.normalize_advantage)
     loss_module = ClipPPOLoss(
         actor_network=actor,
         critic_network=critic,

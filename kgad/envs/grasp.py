@@ -102,7 +102,7 @@ from kgad.envs.task import (
 )
 from kgad.facts import GripperFacts, ObjectSpec
 from kgad.sim import frames
-from kgad.sim.client import TIMESTEP, Sim
+from kgad.sim.client import TIMESTEP, Sim, has_display
 from kgad.sim.objects import wrap_angle
 from kgad.sim.robots import make_robot
 from kgad.sim.scene import TABLE_TOP
@@ -138,11 +138,13 @@ class GraspEnv(gym.Env):
         success: the clean-handling criteria.
         area, lift_height, move_distance, yaw_range: the task geometry (:class:`GraspTask`).
         max_episode_steps: control steps before truncation.
-        render_mode: None, "rgb_array" or "human".
+        render_mode: None, "rgb_array" or "human" (the PyBullet GUI: only where a display is).
         arm: "kuka" or "floating".
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    #: the render modes this machine can open: "human" needs a display (gymnasium's check_env
+    #: makes every declared mode, so a headless machine must not declare it)
+    metadata = {"render_modes": ["rgb_array", *(["human"] if has_display() else [])], "render_fps": 20}
 
     def __init__(
         self,
@@ -164,7 +166,7 @@ class GraspEnv(gym.Env):
         arm: str = "kuka",
     ) -> None:
         super().__init__()
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+        if render_mode not in (None, "rgb_array", "human"):  # human without a display: Sim says why
             raise ValueError(f"render_mode={render_mode!r} is not supported; supported: rgb_array, human or None")
         self.task_name = task
         self.design = design
@@ -333,6 +335,7 @@ class GraspEnv(gym.Env):
         fl, fr, _ = self._forces
         return {
             "success": bool(st.success),
+            "is_success": bool(st.success),  # gymnasium's and Stable-Baselines3's name for it
             "lifted": bool(st.lifted),
             "moved": bool(st.moved),
             "placed": bool(st.placed),

@@ -99,7 +99,7 @@ class GraspSkill(gym.Env):
         prior: the action is a correction to the strategy's choice (``action_prior``).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}  #: and "human" where the inner env has it
 
     def __init__(
         self, make_env: Callable[[], gym.Env], strategy: GraspStrategy, ranges: SkillRanges | None = None,
@@ -111,6 +111,8 @@ class GraspSkill(gym.Env):
         self.strategy = strategy
         self.ranges = ranges or SkillRanges()
         self.prior = bool(prior)
+        self.render_mode = self.inner.render_mode
+        self.metadata = {**self.metadata, "render_modes": list(self.inner.metadata["render_modes"])}
         self.inner.task.yaw_range = symmetry_yaw_range(self.inner.alignment[0])
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(CHOICES),), dtype=np.float32)
         self.observation_space = self.inner.observation_space

@@ -95,10 +95,11 @@ def grasp_strategy_of(cfg: Config) -> GraspStrategy:
 
 
 def grasp_env_factory(
-    cfg: Config, res: Resolution, purpose: str = EVAL, setup: RewardSetup | None = None
+    cfg: Config, res: Resolution, purpose: str = EVAL, setup: RewardSetup | None = None,
+    render_mode: str | None = None,
 ) -> partial[GraspEnv]:
     """A factory of the cell's bare :class:`GraspEnv` (no base controller), with the reward
-    ``setup`` (by default :func:`reward_setup`'s for ``purpose``)."""
+    ``setup`` (by default :func:`reward_setup`'s for ``purpose``) and ``render_mode``."""
     setup = setup or reward_setup(cfg, res, purpose)
     skill = cfg.env.name == "skill"
     return partial(
@@ -116,12 +117,13 @@ def grasp_env_factory(
         move_distance=cfg.task.move_distance,
         max_episode_steps=cfg.env.attempt_steps if skill else cfg.budget.max_episode_steps,
         arm=cfg.sim.arm.value,
+        render_mode=render_mode,
     )
 
 
 def make_env_factory(
     cfg: Config, res: Resolution, purpose: str = EVAL, setup: RewardSetup | None = None,
-    strategy: GraspStrategy | None = None,
+    strategy: GraspStrategy | None = None, render_mode: str | None = None,
 ) -> Callable[[], gym.Env]:
     """A picklable factory of the cell's environment with the reward ``setup`` (by default
     :func:`reward_setup`'s for ``purpose``), in training and evaluation alike.
@@ -130,7 +132,7 @@ def make_env_factory(
     graph's grasp ``strategy``; with the ``action_prior`` mechanism the action corrects the
     strategy's own choices. ``env=control``: with ``action_prior`` the env is driven by the
     strategy's base controller plus the policy's correction (:mod:`kgad.envs.residual`)."""
-    make_grasp_env = grasp_env_factory(cfg, res, purpose, setup)
+    make_grasp_env = grasp_env_factory(cfg, res, purpose, setup, render_mode)
     if cfg.env.name == "skill":
         ranges = SkillRanges(**{k: tuple(v) for k, v in dataclasses.asdict(cfg.env.ranges).items()})
         return partial(skill_env, make_grasp_env, strategy or grasp_strategy_of(cfg), ranges,

@@ -53,6 +53,11 @@ SOLVER_ITERATIONS = 100
 __all__ = ["SOLVER_ITERATIONS", "TIMESTEP", "Sim", "pybullet"]
 
 
+def has_display() -> bool:
+    """Whether the PyBullet GUI can open here (on Linux: DISPLAY or WAYLAND_DISPLAY is set)."""
+    return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 class Sim:
     """One PyBullet world, with bodies addressed by name.
 
@@ -75,9 +80,7 @@ class Sim:
         solver_iterations: int = SOLVER_ITERATIONS,
     ) -> None:
         if gui:
-            if sys.platform.startswith("linux") and not (
-                os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-            ):
+            if not has_display():
                 raise RuntimeError(
                     "render_mode='human' opens the PyBullet GUI and needs a display, but neither DISPLAY "
                     "nor WAYLAND_DISPLAY is set; use render_mode='rgb_array' (or kgad.envs.media.record_gif) "
