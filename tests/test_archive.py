@@ -11,7 +11,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from kgad.reports.tables import markdown, rows
-from kgad.tracking.archive import ARCHIVED_ID, export_runs, import_runs, main, read_bundle, write_bundle
+from kgad.tracking.archive import ARCHIVED_ID, LEFT_OUT_FILE, export_runs, import_runs, main, read_bundle, write_bundle
 from kgad.tracking.contract import RUN
 
 
@@ -62,11 +62,21 @@ def test_a_bundle_recreates_the_runs_and_their_table_in_a_fresh_store(source, tm
     assert [(m.step, round(m.value, 6)) for m in curve] == [(0, 0.0), (8192, round(1 / 3, 6)), (16384, round(2 / 3, 6))]
     assert runs["cell-1"].data.params["algo.lr"] == "0.0003"
     listed = [a.path for a in client.list_artifacts(runs["cell-1"].info.run_id)]
-    assert listed == [RUN.config_file]
+    assert listed == [LEFT_OUT_FILE.split("/")[0], RUN.config_file]  # policy.bin stayed behind, named
     assert markdown(rows(target, "mechanisms")) == markdown(rows(source, "mechanisms"))
 
     record = read_bundle(bundle)[1]
     assert record["artifacts_left_out"] == ["policy.bin"]
+
+
+def test_export_import_export_writes_the_same_bundle_byte_for_byte(source, tmp_path):
+    first, second = tmp_path / "first.jsonl", tmp_path / "second.jsonl"
+    write_bundle(export_runs(source, "mechanisms"), first)
+    target = f"sqlite:///{tmp_path}/b.db"
+    import_runs(read_bundle(first), target, "mechanisms")
+    write_bundle(export_runs(target, "mechanisms"), second)
+    assert second.read_bytes() == first.read_bytes()
+    assert all(r["artifacts_left_out"] == ["policy.bin"] for r in read_bundle(second) if r["run_name"] != "sweep")
 
 
 def test_importing_twice_or_into_the_source_store_adds_nothing(source, tmp_path):

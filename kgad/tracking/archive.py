@@ -10,8 +10,10 @@ so ``mlflow ui`` shows them and :mod:`kgad.reports.tables` reads them as it read
   a run whose id, or original id, is already in the target experiment is skipped, so importing
   twice, or into the store the runs came from, adds nothing. A sweep's parent run keeps its
   children (``mlflow.parentRunId`` is mapped to the parent's new id).
-- **What is left out:** runs still RUNNING (``--include-running`` keeps them), binary and large artifacts (policies, images, videos); each run's line
-  names them (``artifacts_left_out``). Text artifacts up to :data:`MAX_TEXT_ARTIFACT` bytes travel.
+- **What is left out:** runs still RUNNING (``--include-running`` keeps them), binary and large
+  artifacts (policies, images, videos); each run's line names them (``artifacts_left_out``), and
+  an imported run keeps those names (:data:`LEFT_OUT_FILE`), so export -> import -> export writes
+  the same bundle byte for byte. Text artifacts up to :data:`MAX_TEXT_ARTIFACT` bytes travel.
 - A resumed sweep skips a cell whose ``config_hash`` has a FINISHED run, imported or not: import
   the bundle, then run the sweep from the commit the runs name (tag ``git_commit``).
 
@@ -37,6 +39,9 @@ if TYPE_CHECKING:
 
 #: The tag of an imported run that holds the id it had in the store it was exported from.
 ARCHIVED_ID = RUN.archived_id
+#: The artifact of an imported run that names the artifacts its bundle left out (a JSON list), so
+#: that a re-export names them again: export -> import -> export gives the same bundle.
+LEFT_OUT_FILE = "archive/left_out.json"
 #: The largest text artifact a bundle carries (bytes); larger ones are named, not carried.
 MAX_TEXT_ARTIFACT = 256 * 1024
 #: Where the bundles of the README's experiments live.
@@ -78,7 +83,9 @@ def export_runs(uri: str, experiment: str, running: bool = False) -> list[dict[s
                        for key in sorted(run.data.metrics)}
             texts, left_out = {}, []
             for path, size in _artifacts(client, run_id):
-                if path.endswith(_TEXT_SUFFIXES) and size <= MAX_TEXT_ARTIFACT:
+                if path == LEFT_OUT_FILE:  # an imported run: what its bundle had left out
+                    left_out += json.loads(Path(client.download_artifacts(run_id, path, tmp)).read_text())
+                elif path.endswith(_TEXT_SUFFIXES) and size <= MAX_TEXT_ARTIFACT:
                     local = client.download_artifacts(run_id, path, tmp)
                     texts[path] = Path(local).read_text(errors="replace")
                 else:
@@ -98,7 +105,7 @@ def export_runs(uri: str, experiment: str, running: bool = False) -> list[dict[s
                 "artifacts": texts,
                 "artifacts_left_out": sorted(left_out),
             })
-    return records
+    return sorted(records, key=lambda r: (r["start_time"] or 0, r["run_id"]))  # one order, whatever the store
 
 
 def write_bundle(records: list[dict[str, Any]], path: Path) -> None:
@@ -163,6 +170,8 @@ def import_runs(records: list[dict[str, Any]], uri: str, experiment: str) -> dic
                 client.log_batch(run_id, metrics=points[i : i + _BATCH])
             for path, text in record.get("artifacts", {}).items():
                 client.log_text(run_id, text, path)
+            if record.get("artifacts_left_out"):
+                client.log_text(run_id, json.dumps(sorted(record["artifacts_left_out"])), LEFT_OUT_FILE)
             client.set_tag(run_id, ARCHIVED_ID, record["run_id"])  # last: a half-made run is no copy
             client.set_terminated(run_id, record["status"], end_time=record.get("end_time"))
         except BaseException:
