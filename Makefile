@@ -22,8 +22,8 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)  ## create .venv and install kgad with its test tools and cluster launchers (torch==2.13.0 first)
 
-run: $(STAMP)  ## set up, then run the default cell (egg, ppo, length, kg_prior=on, budget=quick)
-	$(PY) -m kgad.run
+run: $(STAMP)  ## set up, then run the default cell (egg, ppo, length, kg_prior=on, budget=quick); overrides in ARGS="task=gear kg_prior=off"
+	$(PY) -m kgad.run $(ARGS)
 
 test: $(STAMP)  ## set up, then run the whole test suite (what CI runs): two workers, then the serial tests alone
 	$(PY) -m pytest -q -m "not full and not serial" -n 2 --dist loadfile --durations=15
@@ -62,22 +62,23 @@ bench: $(STAMP)  ## where a cell's time goes; env.step overhead; PPO against Sta
 bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers) vs one cell at a time (kgad.tools.bench.sweep)
 	$(PY) -m kgad.tools.bench.sweep --cells 4 --jobs 2 --rounds 2
 
-TABLES := learners_cube ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms skill_learners
+RESULTS := docs/results.md
+TABLES := ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms skill_learners
 
-reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the README's tables from its runs (kgad.reports.tables)
+reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the tables of docs/results.md from its runs (kgad.reports.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.tracking.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
-	for e in $(TABLES); do $(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme README.md --missing-ok || exit 1; done
-	$(PY) -m kgad.reports.curves --tracking-uri $(TRACKING_URI) --experiment skill_arms --readme README.md --figure experiments/figures/skill_arms_curves.png --missing-ok
+	for e in $(TABLES); do $(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme $(RESULTS) --missing-ok || exit 1; done
+	$(PY) -m kgad.reports.curves --tracking-uri $(TRACKING_URI) --experiment skill_arms --readme $(RESULTS) --figure experiments/figures/skill_arms_curves.png --missing-ok
 
 ppo-baseline: $(STAMP)  ## plain PPO on the cube at the best setting of experiment=ppo_search (read from its runs in $(TRACKING_URI)), 3 seeds x budget=paper,long
 	$(PY) -m kgad.run experiment=ppo_baseline tracking.uri=$(TRACKING_URI) $$($(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment ppo_search --best)
 
-extract: $(STAMP)  ## knowledge extraction: write the corpus's split files, train the entity and relation models (ours and the baselines), evaluate them on the test split into the README
+extract: $(STAMP)  ## knowledge extraction: write the corpus's split files, train the entity and relation models (ours and the baselines), evaluate them on the test split into docs/extraction.md
 	$(PY) -m kgad.extract corpus
 	$(PY) -m kgad.extract train
-	$(PY) -m kgad.extract evaluate --table README.md
+	$(PY) -m kgad.extract evaluate --table docs/extraction.md
 
-archive: $(STAMP)  ## write the runs of the README's experiments in $(TRACKING_URI) to experiments/runs/<experiment>.jsonl (kgad.tracking.archive; commit them)
+archive: $(STAMP)  ## write the runs of the experiments of docs/results.md in $(TRACKING_URI) to experiments/runs/<experiment>.jsonl (kgad.tracking.archive; commit them)
 	for e in $(TABLES); do $(PY) -m kgad.tracking.archive export --tracking-uri $(TRACKING_URI) --experiment $$e --missing-ok || exit 1; done
 
 clean:  ## remove run outputs (keeps .venv and mlflow.db)

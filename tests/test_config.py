@@ -72,6 +72,8 @@ def test_experiment_files_are_global_overrides(compose_cfg):
         assert text.startswith("# @package _global_"), name
         cfg = compose_cfg(f"experiment={name}")
         assert cfg.task.name and cfg.parameter.name
+        # each experiment's runs are one MLflow experiment of its own name, never the default's
+        assert cfg.tracking.experiment == name, f"conf/experiment/{name}.yaml: set tracking.experiment: {name}"
 
 
 @pytest.mark.parametrize(("override", "match"), [

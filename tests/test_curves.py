@@ -63,15 +63,16 @@ def test_a_missing_store_is_refused_naming_it(tmp_path):
     assert not (tmp_path / "none.db").exists()
 
 
-def test_the_readme_has_the_markers_make_reproduce_tables_writes_the_curves_between():
+def test_the_results_page_has_the_markers_make_reproduce_tables_writes_the_curves_between():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     recipe = (root / "Makefile").read_text()
     assert "kgad.reports.curves" in recipe and "--experiment skill_arms" in recipe
     begin, end = curves.curve_markers("skill_arms")
-    readme = (root / "README.md").read_text()
-    assert begin in readme and end in readme and readme.index(begin) < readme.index(end)
+    page = (root / "docs" / "results.md").read_text()
+    assert "--readme $(RESULTS)" in recipe and "RESULTS := docs/results.md" in recipe
+    assert begin in page and end in page and page.index(begin) < page.index(end)
 
 
 def test_a_curve_without_its_untrained_point_reports_no_gain_or_area():

@@ -5,6 +5,9 @@ defaults:
   - override /task: egg
   - override /parameter: length
 
+tracking:
+  experiment: egg_length_ablation
+
 hydra:
   mode: MULTIRUN
   sweeper:
