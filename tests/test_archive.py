@@ -11,7 +11,15 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from kgad.reports.tables import markdown, rows
-from kgad.tracking.archive import ARCHIVED_ID, LEFT_OUT_FILE, export_runs, import_runs, main, read_bundle, write_bundle
+from kgad.tracking.archive import (
+    ARCHIVED_ID,
+    LEFT_OUT_FILE,
+    export_runs,
+    import_runs,
+    main,
+    read_bundle,
+    write_bundle,
+)
 from kgad.tracking.contract import RUN
 
 
