@@ -29,6 +29,18 @@ generic:
 hydra:
   job:
     chdir: false
+  help:   # --help: the groups a user picks from (not the schemas' internal group), then the config
+    app_name: kgad.run
+    template: |
+      python -m kgad.run [group=option ...] [key=value ...]     one cell
+      python -m kgad.run -m [group=a,b ...] [key=a,b ...]       a sweep of every combination
+
+      == Configuration groups ==
+      ${kgad_groups:}
+
+      == Config (with the overrides given) ==
+      $CONFIG
+      Use --hydra-help for Hydra's own flags; README.md and docs/running.md say more.
   callbacks:
     sweep_run:   # a parent MLflow run per multirun: its cells, progress and ETA (kgad/pipeline/sweep.py)
       _target_: kgad.pipeline.sweep.SweepRun

@@ -77,5 +77,25 @@ def refuse(err: Exception, sweep: bool) -> NoReturn:
     sys.exit(USAGE_ERROR)
 
 
+def check_command_line(argv: list[str]) -> None:
+    """A single cell's command line that does not compose (an unknown option, a typo in a key) is
+    refused like a bad value: its message once, exit :data:`USAGE_ERROR` (Hydra alone exits 1). A
+    sweep's cells are checked by its parent (kgad.pipeline.sweep.refuse_bad_cells); Hydra's own
+    flags (``--help``, ``--cfg``, ...) pass through."""
+    if any(a.startswith("-") for a in argv):
+        return
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from kgad.pipeline.config import compose_dict, composition_error
+
+    try:
+        compose_dict(*argv, return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as err:
+        print(f"kgad.run: error: {composition_error(err)}", file=sys.stderr)
+        sys.exit(USAGE_ERROR)
+
+
 if __name__ == "__main__":
+    check_command_line(sys.argv[1:])
     main()

@@ -83,6 +83,20 @@ def test_a_sweep_with_a_bad_cell_is_refused_before_its_first_cell_starts(tmp_pat
     assert "Traceback" not in proc.stderr and not store.exists()  # no cell ran, no parent run
 
 
+@pytest.mark.parametrize("sweep", [False, True], ids=["cell", "sweep"])
+def test_an_unknown_option_is_refused_once_with_exit_2_naming_the_allowed_ones(tmp_path, sweep):
+    """Hydra alone exits 1 on a command line that does not compose, and a sweep printed it twice."""
+    store = tmp_path / "m.db"
+    argv = ["-m", "task=banana,egg"] if sweep else ["task=banana"]
+    proc = subprocess.run([sys.executable, "-m", "kgad.run", *argv, "budget=smoke", f"tracking.uri=sqlite:///{store}",
+                           f"hydra.sweep.dir={tmp_path}/multirun"], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert proc.stderr.count("Could not find 'task/banana'") == 1, proc.stderr
+    assert all(t in proc.stderr for t in ("cube", "egg", "gear")) and "Config search path" not in proc.stderr
+    assert "Traceback" not in proc.stderr and not store.exists()  # no cell ran, no parent run
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["bounds", "task=cube", "parameter=force", "length=NaN"],
      "length='NaN' is not allowed: it must be a finite number"),

@@ -312,6 +312,12 @@ def compose_dict(*overrides: str, conf_dir: Path = CONF_DIR, return_hydra_config
         GlobalHydra.instance().clear()
 
 
+def composition_error(err: Exception) -> str:
+    """Hydra's message of a command line that does not compose (an unknown option, a typo in a
+    key), without its config search path: what a user needs to fix it, in a few lines."""
+    return str(err).split("\nConfig search path:")[0].strip()
+
+
 def compose_config(*overrides: str) -> Config:
     """The typed root config of ``overrides`` (:func:`compose_dict`, then :func:`typed`)."""
     return typed(compose_dict(*overrides))
@@ -335,10 +341,21 @@ def parallel_cells(per_cell: int | str) -> int:
     return max(1, cores // max(1, int(per_cell)))
 
 
+def config_groups() -> str:
+    """The config groups a user picks from and their options, one line each: the option files
+    under ``conf/`` (``--help``'s list, the ``kgad_groups`` resolver; Hydra's own list would also
+    show the schemas' internal ``schema`` group)."""
+    folders = sorted(d for d in CONF_DIR.iterdir() if d.is_dir() and d.name != "hydra")
+    return "\n".join(f"{d.name}: {', '.join(sorted(p.stem for p in d.glob('*.yaml')))}" for d in folders)
+
+
 def register_configs() -> None:
-    """Register the schemas in Hydra's ConfigStore and the ``kgad_jobs`` resolver (idempotent)."""
+    """Register the schemas in Hydra's ConfigStore and the ``kgad_jobs`` and ``kgad_groups``
+    resolvers (idempotent)."""
     if not OmegaConf.has_resolver("kgad_jobs"):
         OmegaConf.register_new_resolver("kgad_jobs", parallel_cells)
+    if not OmegaConf.has_resolver("kgad_groups"):
+        OmegaConf.register_new_resolver("kgad_groups", config_groups)
     cs = ConfigStore.instance()
     cs.store(name="config_schema", node=Config)
     cs.store(group="schema", name="task", node=TaskConfig)

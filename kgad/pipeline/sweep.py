@@ -55,8 +55,10 @@ def refuse_bad_cells(cells: list[list[str]], config_name: str, uri: str) -> None
     message and exit with :data:`USAGE_ERROR`: no cell runs, no run is created. What needs the
     graph (a design value outside its feasible range) is refused when its cell resolves."""
     from hydra import compose
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
 
-    from kgad.pipeline.config import USAGE_ERROR, ConfigError, typed
+    from kgad.pipeline.config import USAGE_ERROR, ConfigError, composition_error, typed
     from kgad.tracking.uri import StoreError, check_tracking_uri
 
     try:  # once: a server that does not answer would be asked again for every cell
@@ -73,6 +75,8 @@ def refuse_bad_cells(cells: list[list[str]], config_name: str, uri: str) -> None
             typed(compose(config_name=config_name, overrides=cell))
         except ConfigError as err:
             refused.append(f"  {' '.join(cell)}: {err}")
+        except (HydraException, OmegaConfBaseException) as err:  # an unknown option, a typo in a key
+            refused.append(f"  {' '.join(cell)}: {composition_error(err)}")
     if refused:
         print(f"kgad.run: error: {len(refused)} of {len(cells)} cells of the sweep are refused; none was "
               f"started:\n" + "\n".join(refused), file=sys.stderr, flush=True)

@@ -19,6 +19,7 @@ The last stdout line is JSON. Usage: ``python -m kgad.tools.bench.cell [--env-on
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import json
 import sys
@@ -115,9 +116,19 @@ def _compose(argv: list[str], tmp: str) -> Config:
     return compose_config("budget=quick", f"tracking.uri=sqlite:///{tmp}/bench.db", "tracking.experiment=bench", *argv)
 
 
+def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
+    """The flags, and the Hydra overrides (every other argument) of the cells it times."""
+    parser = argparse.ArgumentParser(prog="python -m kgad.tools.bench.cell",
+                                     description="Where a cell's time goes, measured as ratios within one run.",
+                                     epilog="Other arguments are Hydra overrides of the timed cells, e.g. task=gear.")
+    parser.add_argument("--env-only", action="store_true", help="skip part 1 (a quick cell against its physics)")
+    parser.add_argument("--no-attempts", action="store_true", help="skip part 3 (grasp attempts per task and arm)")
+    return parser.parse_known_args(argv)
+
+
 def main(argv: list[str]) -> dict[str, Any]:
-    env_only, no_attempts = "--env-only" in argv, "--no-attempts" in argv
-    argv = [a for a in argv if a not in ("--env-only", "--no-attempts")]
+    flags, argv = parse(argv)
+    env_only, no_attempts = flags.env_only, flags.no_attempts
     report: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="kgad-bench-") as tmp:
         cfg = _compose(argv, tmp)
