@@ -11,7 +11,7 @@ import pytest
 from kgad.pipeline.config import CONF_DIR
 
 ENTRY_POINTS = [
-    "kgad.run", "kgad.tools.probe", "kgad.tools.boundaries", "kgad.tools.choices",
+    "kgad.run", "kgad.replay", "kgad.tools.probe", "kgad.tools.boundaries", "kgad.tools.choices",
     "kgad.tools.bench.cell", "kgad.tools.bench.learners", "kgad.tools.bench.sweep", "kgad.kg",
     "kgad.extract", "kgad.reports.tables", "kgad.reports.curves", "kgad.reports.writeback",
     "kgad.tracking.archive", "kgad.tracking.server",

@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -91,6 +92,37 @@ class ZeroAction:
 
 #: The plain callables :func:`numpy_policy` builds or passes through; evaluation workers can receive them.
 FAST_POLICIES = (TanhMode, NetAction, ZeroAction)
+
+
+class PolicyModule(torch.nn.Module):
+    """A policy's deterministic action as a plain module, ``observation`` (batch, obs_dim) float32
+    to ``action`` (batch, act_dim) in [-1, 1]: what is logged as the run's MLflow model
+    (``mlflow.pytorch``; ``mlflow.pyfunc`` loads it too). The same operations as
+    :class:`TanhMode` / :class:`NetAction`, so its actions are the evaluation's, bit for bit."""
+
+    def __init__(self, net: torch.nn.Module, transforms: Sequence[Any] = ()) -> None:
+        super().__init__()
+        self.net = net
+        self.transforms = list(transforms)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        out = self.net(observation)
+        if self.transforms:  # a tanh-Gaussian actor: its distribution's transforms of loc
+            out = out[0]
+            for t in self.transforms:
+                out = t(out)
+        return out
+
+
+def policy_module(policy: Callable[[TensorDict], TensorDict]) -> PolicyModule:
+    """The deterministic action of a trained actor as a :class:`PolicyModule` (see
+    :func:`numpy_policy`); refused for a policy that has no such plain form."""
+    act = numpy_policy(policy)
+    if isinstance(act, TanhMode):
+        return PolicyModule(act.net, act.transforms)
+    if isinstance(act, NetAction):
+        return PolicyModule(act.net)
+    raise TypeError(f"{type(policy).__name__} has no plain observation -> action module")
 
 
 def numpy_policy(policy: Callable[[TensorDict], TensorDict]) -> Callable[[np.ndarray], np.ndarray]:

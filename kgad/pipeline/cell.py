@@ -13,7 +13,8 @@ import numpy as np
 import torch
 
 from kgad.algos import EvalResult, TrainResult, evaluate, train
-from kgad.algos.evaluation import ZeroAction
+from kgad.algos.evaluation import ZeroAction, policy_module
+from kgad.envs.grasp import OBS_DIM
 from kgad.pipeline.config import Config, as_container, as_yaml
 from kgad.pipeline.envs import CellEnvs, action_dim
 from kgad.pipeline.identity import cell_identity, tags_of
@@ -165,6 +166,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
             run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / RUN.grasp_gif, cfg.seed))
         torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
         run.log_file(run.artifact_dir / RUN.policy_file)
+        run.log_policy_model(policy_module(trained.actor), OBS_DIM)
         outcome = CellOutcome(res, trained, result, run.run_id, time.perf_counter() - start, run.logging_time, base)
     print_summary(cfg, outcome)
     return outcome

@@ -40,6 +40,7 @@ class RunContract:
     sweep_dir: str = "sweep_dir"  #: a sweep's parent run: the sweep's folder
     sweep_overrides: str = "overrides"  #: a sweep's parent run: its command line's overrides
     archived_id: str = "kgad.archived_id"  #: an imported run: its id in the store it was archived from
+    policy_model: str = "kgad.policy_model"  #: the id of the run's policy as an MLflow logged model
     # metrics
     objective: str = "eval/avg_reward"  #: the evaluation reward per episode, its grasps summed (the sweepers' objective)
     success_rate: str = "eval/success_rate"
@@ -69,7 +70,8 @@ class RunContract:
     # artifacts
     config_file: str = "config.yaml"
     design_file: str = "design.json"
-    policy_file: str = "policy.pt"
+    policy_file: str = "policy.pt"  #: the actor's state dict
+    policy_model_name: str = "policy"  #: the logged model's name (mlflow.pytorch: observation -> action)
     error_file: str = "error.txt"
     train_reward_file: str = "train_reward.json"
     eval_reward_file: str = "eval_reward.json"
