@@ -1,5 +1,9 @@
 """Evaluation of a trained policy on fresh seeded episodes (paper section 3.4).
 
+Why ours stays beside TorchRL's ``ParallelEnv``: an attempt is one env step here, so workers that
+each run a contiguous block of seeded attempts with a plain ``obs -> action`` callable need no
+per-step TensorDict exchange between processes, and give the same figures as one process.
+
 An evaluation *episode* is ``grasps`` grasp attempts (environment episodes) whose rewards are
 summed; the result averages over ``episodes`` of them. The policy acts deterministically (the mode).
 The reward is split by its groups (:data:`kgad.envs.reward.TASK_TERMS`, ``DESIGN_TERMS``,

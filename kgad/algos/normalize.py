@@ -1,5 +1,9 @@
 """Observation normalisation (``algo.obs_norm``): the first layer of a learner's networks.
 
+Why ours stays beside TorchRL's ``VecNorm`` / ``ObservationNorm``: those are env transforms, so the
+statistics would live in each collector worker's env, apart from the policy; here they are part
+of the policy, so one state dict (and the logged MLflow model) carries them to workers and replay.
+
 What the field uses (Stable-Baselines3's ``VecNormalize``, cleanrl's ``NormalizeObservation``):
 ``(obs - mean) / sqrt(var + eps)``, clipped to ``[-clip, clip]``, with the running mean and
 variance of every observation the learner has collected so far. Here the statistics are buffers

@@ -1,5 +1,9 @@
 """Episode media: :func:`record_gif` writes one episode of a policy as an animated GIF.
 
+Why ours stays beside gymnasium's ``RecordVideo``: that records the env's own ``render()`` per
+step of the wrapped env; a grasp-level step is a whole attempt (one frame), so the attempt's
+control steps are drawn here, with a camera and an overlay of each step's phase and force.
+
 The GIF is meant to be read by a person judging a grasp: frames are 480x360 by default, the
 camera follows the scene (its target is the midpoint of the object and the gripper's TCP, see
 :func:`follow_view`), and every frame carries an overlay (:func:`annotate`) in its top-left corner

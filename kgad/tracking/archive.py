@@ -1,5 +1,9 @@
 """Logged runs as a file in the repository: ``python -m kgad.tracking.archive export | import``.
 
+Why ours stays beside ``mlflow-export-import``: that tool writes a folder tree per run with its
+binary artifacts (not one reviewable text line per run to commit), keeps no record of what it
+left out, and pins ``pytest`` among its runtime dependencies.
+
 A tracking store lives on one machine (``mlflow.db``) and is not committed; the runs behind the
 README's tables must outlive it. ``export`` writes an experiment's runs to a JSON-lines bundle
 (``experiments/runs/<experiment>.jsonl``, one run a line: its name, status, times, tags, params,

@@ -2,6 +2,9 @@
 
 Uses an explicit ``MlflowClient`` (no global active run), so several jobs of a multirun in one
 process never share state, and nothing is printed on stdout.
+
+Why ours stays, on MLflow's own client: MLflow's fluent API (``mlflow.start_run``, autolog) keeps
+one process-global active run and prints a run URL on stdout at ``end_run`` (MLflow 3).
 """
 
 from __future__ import annotations
