@@ -13,8 +13,10 @@ has a FINISHED run in its experiment is skipped.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 import hydra
@@ -56,7 +58,7 @@ def main(cfg: DictConfig) -> float:
             sweeps.count_skipped(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, int(hydra_cfg.job.num))
         return float(twin.data.metrics.get(RUN.objective, float("nan")))
     try:
-        return run_cell(cell_cfg, identity).eval.avg_reward
+        return run_cell(cell_cfg, identity, startup_s=None if sweep else process_age()).eval.avg_reward
     except DesignError as err:
         refuse(err, sweep)
     except Interrupted as err:
@@ -66,6 +68,17 @@ def main(cfg: DictConfig) -> float:
         if sweep:
             sweeps.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
         sys.exit(128 + signal.Signals[err.signal].value)
+
+
+def process_age() -> float | None:
+    """Seconds since this process started (Linux's /proc: interpreter, imports, config), None
+    where that is not known: a single cell's start-up before its run opens."""
+    try:
+        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()  # from field 3 (state) on
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        return max(0.0, uptime - int(fields[19]) / os.sysconf("SC_CLK_TCK"))  # field 22: start time in ticks
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def refuse(err: Exception, sweep: bool) -> NoReturn:

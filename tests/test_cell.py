@@ -73,6 +73,15 @@ def test_smoke_cell_leaves_a_finished_run_with_eval_reward(tmp_path):
     assert run.info.artifact_uri.startswith((tmp_path / "mlflow-artifacts" / "test").as_uri())
     assert not (tmp_path / "mlruns").exists()
     assert not list((tmp_path / "tmp").glob("kgad-artifacts-*"))
+    # one duration: the run's in MLflow is time/cell_s (and the summary's), itemised below it
+    m = run.data.metrics
+    assert abs((run.info.end_time - run.info.start_time) / 1000 - m["time/cell_s"]) < 1.0
+    assert f"wall time {m['time/cell_s']:.1f} s (the run's duration in MLflow" in proc.stdout
+    parts = sum(m[k] for k in ("time/graph_s", "time/train_s", "time/eval_s", "time/base_eval_s", "time/logging_s",
+                               "time/media_s"))
+    assert 0 < parts <= m["time/cell_s"] and m["time/startup_s"] > 0
+    # the summary is in the job's log file too
+    assert "result: the trained policy" in (tmp_path / "run" / "run.log").read_text()
 
 
 def test_refused_value_exits_nonzero_and_leaves_a_failed_run_with_the_error(tmp_path):

@@ -18,9 +18,10 @@ its mode computed straight from its network (no distribution or TensorDict built
 from __future__ import annotations
 
 import multiprocessing
+import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -231,10 +232,11 @@ class EvalResult:
 
 def run_attempts(
     make_env: Callable[[], gym.Env], act: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
-    reset: Callable[[], None] | None = None,
+    reset: Callable[[], None] | None = None, on_attempt: Callable[[int], Any] | None = None,
 ) -> tuple[list[Attempt], float]:
-    """One grasp attempt per seed, in order: (their outcomes, seconds in the physics engine).
-    Run with one torch thread (:func:`kgad.algos.runtime.torch_threads`): one small MLP call per step."""
+    """One grasp attempt per seed, in order: (their outcomes, seconds in the physics engine);
+    ``on_attempt(1)`` after each (progress). Run with one torch thread
+    (:func:`kgad.algos.runtime.torch_threads`): one small MLP call per step."""
     env = make_env()
     physics0 = physics_time(env)
     max_slip = float(env.unwrapped.task.success.max_slip)  # type: ignore[attr-defined]
@@ -269,16 +271,29 @@ def run_attempts(
                 steps=steps,
             )
         )
+        if on_attempt is not None:
+            on_attempt(1)
     physics = physics_time(env) - physics0
     env.close()
     return out, physics
 
 
 def _run_attempts_one_thread(
-    make_env: Callable[[], gym.Env], act: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int]
+    make_env: Callable[[], gym.Env], act: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
+    ticks: Any = None,
 ) -> tuple[list[Attempt], float]:
+    """A worker's block of attempts; each finished attempt puts a 1 on ``ticks`` (a manager's
+    queue: the parent's progress bar), if given."""
     with torch_threads(1):
-        return run_attempts(make_env, act, seeds)
+        return run_attempts(make_env, act, seeds, on_attempt=ticks.put if ticks is not None else None)
+
+
+def progress_bar(label: str | None, total: int, unit: str = "attempt") -> Any:
+    """A tqdm bar on stderr (rate and ETA) labelled ``label``; silent where ``label`` is None."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=label, unit=unit, file=sys.stderr, disable=label is None, dynamic_ncols=True,
+                leave=False)
 
 
 def evaluate(
@@ -290,8 +305,10 @@ def evaluate(
     seed: int,
     workers: int = 1,
     min_grasps_per_worker: int = MIN_GRASPS_PER_WORKER,
+    progress: str | None = None,
 ) -> EvalResult:
-    """Run the policy on ``episodes x grasps`` fresh grasp attempts seeded from ``seed``.
+    """Run the policy on ``episodes x grasps`` fresh grasp attempts seeded from ``seed``; a
+    progress bar labelled ``progress`` (None: silent) counts them.
 
     ``policy`` maps a TensorDict with ``"observation"`` to one with ``"action"``; if it has a
     ``reset()`` (a stateful controller) it is called before every attempt, and the attempts run in
@@ -306,16 +323,24 @@ def evaluate(
         workers > 1 and not callable(reset) and isinstance(act, FAST_POLICIES)
         and len(seeds) >= workers * min_grasps_per_worker
     )
+    bar = progress_bar(progress, len(seeds))
     if parallel:
         blocks = [list(b) for b in np.array_split(seeds, workers)]
         context = multiprocessing.get_context("spawn")  # no forked pybullet or torch state
-        with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            results = list(pool.map(_run_attempts_one_thread, [make_env] * workers, [act] * workers, blocks))
+        with ProcessPoolExecutor(workers, mp_context=context) as pool, context.Manager() as manager:
+            ticks = manager.Queue() if progress is not None else None
+            futures = [pool.submit(_run_attempts_one_thread, make_env, act, block, ticks) for block in blocks]
+            while wait(futures, timeout=0.5).not_done or (ticks is not None and not ticks.empty()):
+                while ticks is not None and not ticks.empty():
+                    bar.update(ticks.get())
+            results = [f.result() for f in futures]  # in block order: the attempts' order
         attempts = [a for part, _ in results for a in part]
         physics = sum(p for _, p in results)
     else:
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), torch_threads(1):
-            attempts, physics = run_attempts(make_env, act, seeds, reset if callable(reset) else None)
+            attempts, physics = run_attempts(make_env, act, seeds, reset if callable(reset) else None,
+                                             on_attempt=bar.update)
+    bar.close()
     return summarise(attempts, episodes, grasps, wall_time=time.perf_counter() - start, physics_time=physics,
                      workers=workers if parallel else 1)
 

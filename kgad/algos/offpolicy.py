@@ -16,7 +16,6 @@ Collection, in one or several worker processes, is :mod:`kgad.algos.collect`.
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Callable
 
@@ -30,7 +29,7 @@ from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
 from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, make_collector, running
 from kgad.algos.hyperparams import OFF_POLICY, OffPolicyConfig
-from kgad.algos.ppo import TrainResult, build_actor, small_output, tanh_sampler, training_env
+from kgad.algos.ppo import TrainResult, build_actor, small_output, tanh_sampler, training_bar, training_env
 
 
 def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int]) -> TensorDictModule:
@@ -110,6 +109,7 @@ def train_offpolicy(
     result, clock = TrainResult(actor=actor), PhysicsClock()  # type: ignore[arg-type]
     if on_batch is not None:  # at 0 frames: the untrained policy (a learning curve's first point)
         on_batch(result)
+    bar = training_bar(cfg.name, total_frames, progress)
     tic = time.perf_counter()
     with running(collector):  # the workers stop whatever happens
         for data in collector:
@@ -143,8 +143,7 @@ def train_offpolicy(
                     stats["loss_critic"] = losses[critic_key].item()
                     target.step()
             collector.update_policy_weights_()
-            tic = result.end_batch(stats, collected, on_batch, cfg.name if progress else None, total_frames, start)
-    if progress:
-        print(file=sys.stderr)
+            tic = result.end_batch(stats, collected, on_batch, bar)
+    bar.close()
     result.wall_time = time.perf_counter() - start
     return result

@@ -7,6 +7,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import gymnasium as gym
 import torch
@@ -69,25 +70,28 @@ class TrainResult:
 
     def end_batch(
         self, stats: dict[str, float], collected: float, on_batch: Callable[[TrainResult], None] | None,
-        progress: str | None, total_frames: int, start: float,
+        bar: Any,
     ) -> float:
         """Close a batch: its loss curves, the learning time since ``collected``, the ``on_batch``
-        hook (not counted as learning), a progress line labelled ``progress`` (None: quiet);
+        hook (not counted as learning), the progress ``bar`` (:func:`training_bar`) moved on;
         returns the time the next collection starts."""
         self.record_stats(stats)
         self.learn_time += time.perf_counter() - collected
         if on_batch is not None:  # e.g. an evaluation every N frames
             on_batch(self)
-        tic = time.perf_counter()
-        if progress is not None:
-            self.show_progress(progress, total_frames, tic - start)
-        return tic
-
-    def show_progress(self, label: str, total_frames: int, elapsed: float) -> None:
-        """One progress line on stderr, rewritten in place."""
         ret = self.curves.get(RUN.episode_return, [(0, float("nan"))])[-1][1]
-        print(f"\r[train {label}] {self.frames:>7d}/{total_frames} frames  episode return {ret:8.2f}  "
-              f"{elapsed:6.1f} s", end="", file=sys.stderr, flush=True)
+        bar.set_postfix_str(f"episode return {ret:.2f}", refresh=False)
+        bar.update(self.frames - bar.n)
+        return time.perf_counter()
+
+
+def training_bar(label: str, total_frames: int, progress: bool) -> Any:
+    """The training's tqdm bar on stderr: steps (grasp attempts with env=skill) collected, their
+    rate and the ETA, the last episode return; silent unless ``progress``."""
+    from tqdm import tqdm
+
+    return tqdm(total=total_frames, desc=f"train {label}", unit="step", file=sys.stderr, disable=not progress,
+                dynamic_ncols=True, leave=True)
 
 
 def training_env(make_env: Callable[[], gym.Env], seed: int) -> tuple[TorchRLEnv, EnvBase]:
@@ -203,6 +207,7 @@ def train_ppo(
     result, clock = TrainResult(actor=actor), PhysicsClock()
     if on_batch is not None:  # at 0 frames: the untrained policy (a learning curve's first point)
         on_batch(result)
+    bar = training_bar("ppo", total_frames, progress)
     tic = time.perf_counter()
     n_minibatches = max(1, frames_per_batch // cfg.minibatch_size)
     with running(collector):  # the workers stop whatever happens
@@ -235,9 +240,8 @@ def train_ppo(
                         if key in losses.keys():
                             stats[key] = losses[key].item()
             collector.update_policy_weights_()
-            tic = result.end_batch(stats, collected, on_batch, "ppo" if progress else None, total_frames, start)
-    if progress:
-        print(file=sys.stderr)
+            tic = result.end_batch(stats, collected, on_batch, bar)
+    bar.close()
     result.wall_time = time.perf_counter() - start
     return result
 

@@ -12,6 +12,7 @@ with the step number, the episode phase (``info["phase"]`` of the env) and the c
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Mapping
 from functools import lru_cache
 from pathlib import Path
@@ -100,6 +101,7 @@ def record_gif(
     size: tuple[int, int] = DEFAULT_SIZE,
     max_steps: int | None = None,
     camera: dict[str, Any] | None = None,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Run one episode of ``policy`` in ``env`` and write every ``every``-th frame to a GIF.
 
@@ -109,7 +111,8 @@ def record_gif(
     :meth:`kgad.sim.client.Sim.render`: target, distance, yaw, pitch). Each frame is labelled by
     :func:`annotate` with its step (0 for the reset), phase and clamping force. ``policy`` maps
     an observation to an action; if it has a ``reset()`` it is called first. Returns the last
-    step's ``info`` (plus ``frames``, the number of frames written, and ``steps``).
+    step's ``info`` (plus ``frames``, the number of frames written, and ``steps``). ``progress``:
+    a tqdm bar on stderr over the episode's steps.
     """
     import imageio.v3 as iio
 
@@ -128,12 +131,17 @@ def record_gif(
     frames = [frame(0, info)]
     limit = max_steps if max_steps is not None else getattr(base, "max_episode_steps", 200)
     steps = 0
-    for steps in range(1, int(limit) + 1):
-        obs, _, terminated, truncated, info = env.step(policy(obs))
-        if steps % max(int(every), 1) == 0 or terminated or truncated:
-            frames.append(frame(steps, info))
-        if terminated or truncated:
-            break
+    from tqdm import tqdm
+
+    with tqdm(total=int(limit), desc=f"record {Path(path).name}", unit="step", file=sys.stderr,
+              disable=not progress, leave=False, dynamic_ncols=True) as bar:
+        for steps in range(1, int(limit) + 1):
+            obs, _, terminated, truncated, info = env.step(policy(obs))
+            bar.update(1)
+            if steps % max(int(every), 1) == 0 or terminated or truncated:
+                frames.append(frame(steps, info))
+            if terminated or truncated:
+                break
     fps = float(base.metadata.get("render_fps", 20)) / max(int(every), 1)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

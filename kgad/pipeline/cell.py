@@ -36,6 +36,9 @@ class CellOutcome:
     wall_time: float
     logging_time: float
     base: EvalResult | None = None  #: the base controller alone (action_prior), on the same attempts
+    graph_time: float = 0.0  #: resolving the design [s]
+    startup_time: float | None = None  #: the process's imports and config before the cell [s]
+    media_time: float = 0.0  #: the reward-curve figure and the grasp GIF [s]
 
 
 #: The evaluation figures a learning-curve point records (independent of the attempts per episode).
@@ -59,7 +62,8 @@ def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callab
             return
         next_at[0] = (result.frames // every + 1) * every
         ev = evaluate(make_eval_env, result.actor, episodes=1, grasps=int(cfg.budget.curve_grasps),
-                      seed=cfg.seed + CURVE_SEED_OFFSET, workers=1)
+                      seed=cfg.seed + CURVE_SEED_OFFSET, workers=1,
+                      progress=None if cfg.quiet else f"curve point at {result.frames}")
         metrics = ev.metrics()
         for name in CURVE_METRICS:
             result.add(name, result.frames, metrics[name])
@@ -71,7 +75,7 @@ def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callab
 CURVE_SEED_OFFSET = 500_000
 
 
-def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int) -> Path:
+def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int, progress: bool = False) -> Path:
     """One evaluation grasp of the trained policy, rendered to a GIF (a skill's attempt drawn
     control step by control step: its planned sequence for the policy's action)."""
     from kgad.algos.evaluation import EVAL_SEED_OFFSET, numpy_policy
@@ -83,30 +87,33 @@ def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: 
         if isinstance(env, GraspSkill):
             obs, _ = env.reset(seed=first)
             controller, _ = env.plan(policy(obs), obs)
-            record_gif(env.env, controller, path, seed=first)  # the same seed: the same pre-grasp state
+            record_gif(env.env, controller, path, seed=first, progress=progress)  # the same seed: the same state
         else:
-            record_gif(env, policy, path, seed=first)
+            record_gif(env, policy, path, seed=first, progress=progress)
     finally:
         env.close()
     return path
 
 
-def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome:
+def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: float | None = None) -> CellOutcome:
     """Run one cell end to end inside one MLflow run (FAILED, with the error, if anything raises;
     KILLED by SIGTERM or SIGINT), its training curves streamed to the run batch by batch.
-    ``identity``: :func:`cell_identity`'s tags, computed here if not given."""
-    start = time.perf_counter()
+    ``identity``: :func:`cell_identity`'s tags, computed here if not given; ``startup_s``: the
+    process's imports and config before the cell (:mod:`kgad.run`), logged beside the cell's time."""
+    start, started_at = time.perf_counter(), int(time.time() * 1000)  # the run's duration starts here too
     resolved_yaml = as_yaml(cfg)
     tags = {**tags_of(cfg), **(identity or cell_identity(cfg))}
     if cfg.tracking.parent_run:
         tags[RUN.parent] = cfg.tracking.parent_run
     run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"
-    with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name) as run:
+    with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name, start_time=started_at) as run:
         run.set_tags(tags)
         run.log_params(store.flatten(as_container(cfg)))
         run.log_text(resolved_yaml, RUN.config_file)
 
+        tic = time.perf_counter()
         res = resolve_cell(cfg)
+        graph_s = time.perf_counter() - tic
         run.log_json(res.as_dict(), RUN.design_file)
         run.log_params({f"design.resolved.{k}": repr(v) for k, v in res.design.as_dict().items()})
         swept_value = getattr(res.design, res.swept)
@@ -141,9 +148,10 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
         # the base controller alone (what the learner adds to the knowledge)
         protocol = dict(episodes=cfg.budget.eval_episodes, grasps=cfg.budget.eval_grasps, seed=cfg.seed,
                         workers=cfg.budget.eval_workers)
-        result = evaluate(make_eval_env, trained.actor, **protocol)
-        base = evaluate(make_eval_env, ZeroAction(action_dim(cfg)), **protocol) if cfg.kg_prior.action_prior else None
-        wall = time.perf_counter() - start
+        shown = not cfg.quiet
+        result = evaluate(make_eval_env, trained.actor, **protocol, progress="evaluate policy" if shown else None)
+        base = evaluate(make_eval_env, ZeroAction(action_dim(cfg)), **protocol,
+                        progress="evaluate prior alone" if shown else None) if cfg.kg_prior.action_prior else None
         run.log_metrics(
             {
                 **result.metrics(RUN.eval_prefix),
@@ -156,17 +164,25 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None) -> CellOutcome
                 RUN.frames: trained.frames,
                 RUN.time_collect: trained.collect_time,
                 RUN.time_eval: result.wall_time,
-                RUN.time_cell: wall,
+                RUN.time_graph: graph_s,
+                **({RUN.time_startup: startup_s} if startup_s is not None else {}),
             },
             step=trained.frames,  # the end of the learning curves
         )
+        tic, logged = time.perf_counter(), run.logging_time
         png = figures.reward_curve(trained.curves, run.artifact_dir / RUN.curve_figure, run_name)
         run.log_file(png)
         if cfg.sim.gif:
-            run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / RUN.grasp_gif, cfg.seed))
+            run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / RUN.grasp_gif, cfg.seed,
+                                      progress=not cfg.quiet))
+        media_s = time.perf_counter() - tic - (run.logging_time - logged)
         torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
         run.log_file(run.artifact_dir / RUN.policy_file)
         run.log_policy_model(policy_module(trained.actor), OBS_DIM)
-        outcome = CellOutcome(res, trained, result, run.run_id, time.perf_counter() - start, run.logging_time, base)
+        wall = time.perf_counter() - start  # one duration: the summary's, time/cell_s and the run's in MLflow
+        run.log_metrics({RUN.time_cell: wall, RUN.time_logging: run.logging_time, RUN.time_media: media_s},
+                        step=trained.frames)
+        outcome = CellOutcome(res, trained, result, run.run_id, wall, run.logging_time, base, graph_s, startup_s,
+                              media_s)
     print_summary(cfg, outcome)
     return outcome

@@ -54,6 +54,8 @@ def print_summary(cfg: Config, out: CellOutcome) -> None:
     skill = cfg.env.name == "skill"
     unit = "attempts" if skill else "frames"
     base_name = "the prior alone (the strategy's own choices" if skill else "base controller alone (action_prior"
+    parts = out.graph_time + tr.wall_time + ev.wall_time + out.logging_time + out.media_time
+    rest = out.wall_time - parts - (out.base.wall_time if out.base is not None else 0.0)
     lines += [
         f"evaluation: avg reward {ev.avg_reward:.3f} (std {ev.std_reward:.3f}) over {cfg.budget.eval_episodes} "
         f"episodes x {cfg.budget.eval_grasps} grasps (the config's reward, generic design-cost ranges) = "
@@ -64,13 +66,30 @@ def print_summary(cfg: Config, out: CellOutcome) -> None:
            f"success rate {out.base.success_rate:.2%}, lift rate {out.base.lift_rate:.2%}; the policy "
            f"{'adds' if ev.avg_reward >= out.base.avg_reward else 'loses'} "
            f"{abs(ev.avg_reward - out.base.avg_reward):.3f} reward"] if out.base is not None else []),
-        f"wall time {out.wall_time:.1f} s: training {tr.wall_time:.1f} s ({tr.frames} {unit}; simulation "
+        f"wall time {out.wall_time:.1f} s (the run's duration in MLflow, time/cell_s"
+        f"{'' if out.startup_time is None else f'; imports and config before it {out.startup_time:.1f} s'}): "
+        f"graph {out.graph_time:.1f} s, training {tr.wall_time:.1f} s ({tr.frames} {unit}; simulation "
         f"{tr.physics_time:.1f} s summed over {cfg.budget.train_workers} worker(s), learning {tr.learn_time:.1f} s), "
         f"evaluation {ev.wall_time:.1f} s ({ev.steps} {'attempts' if skill else 'steps'} on {ev.workers} "
-        f"process(es), simulation {ev.physics_time:.1f} s summed over them), logging {out.logging_time:.1f} s",
+        f"process(es), simulation {ev.physics_time:.1f} s summed over them)"
+        f"{'' if out.base is None else f', the prior alone {out.base.wall_time:.1f} s'}, logging "
+        f"{out.logging_time:.1f} s, figure and GIF {out.media_time:.1f} s, the rest {rest:.1f} s (envs, set-up)",
         verdict(ev, cfg.kg_prior.action_prior, skill),
         f"MLflow run {out.run_id} in {cfg.tracking.uri} (experiment '{cfg.tracking.experiment}'); "
         f"open the UI with: {ui_command(cfg.tracking.uri)}",
     ]
-    print("\n".join(lines), flush=True)
+    text = "\n".join(lines)
+    print(text, flush=True)
     sys.stdout.flush()
+    to_log_files(text)
+
+
+def to_log_files(text: str) -> None:
+    """``text`` into the job's log files too (Hydra's ``<job>.log``: the root logger's file
+    handlers), not a second time on the console."""
+    import logging
+
+    record = logging.LogRecord("kgad.summary", logging.INFO, __file__, 0, text, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            handler.handle(record)

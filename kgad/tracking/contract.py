@@ -53,7 +53,12 @@ class RunContract:
     episode_return: str = "train/episode_return"  #: mean return of the training episodes ended in a batch
     train_success_rate: str = "train/success_rate"  #: success rate of those training episodes
     gradient_steps: str = "train/gradient_steps"
-    time_cell: str = "time/cell_s"  #: wall time of the whole cell [s]
+    #: wall time of the whole cell, from opening its run to its last log: the run's MLflow duration [s]
+    time_cell: str = "time/cell_s"
+    time_startup: str = "time/startup_s"  #: the process's imports and config before the run opened [s]
+    time_graph: str = "time/graph_s"  #: resolving the design from the graph (loading, SHACL, rules) [s]
+    time_logging: str = "time/logging_s"  #: MLflow calls (params, metrics, artifacts, the model) [s]
+    time_media: str = "time/media_s"  #: drawing the reward curve and recording the grasp GIF [s]
     time_train: str = "time/train_s"  #: training, collection and learning together [s]
     time_collect: str = "time/collect_s"  #: collecting frames [s]
     time_physics_train: str = "time/physics_train_s"  #: the physics engine's share of training [s]

@@ -253,12 +253,13 @@ def finished_run(uri: str, experiment: str, config_hash: str) -> Run | None:
 
 
 @contextmanager
-def cell_run(uri: str, experiment: str, run_name: str) -> Iterator[CellRun]:
-    """Open one MLflow run; end it FINISHED, KILLED on SIGTERM or SIGINT (:class:`Interrupted`,
-    re-raised), or FAILED with the error recorded (re-raised). Its temporary artifact folder is
-    removed at the end."""
+def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = None) -> Iterator[CellRun]:
+    """Open one MLflow run (its start ``start_time``, ms since the epoch, if given: when the cell
+    began, before the store was opened); end it FINISHED, KILLED on SIGTERM or SIGINT
+    (:class:`Interrupted`, re-raised), or FAILED with the error recorded (re-raised). Its temporary
+    artifact folder is removed at the end."""
     client, exp_id = open_experiment(uri, experiment)
-    run = client.create_run(exp_id, run_name=run_name)
+    run = client.create_run(exp_id, run_name=run_name, start_time=start_time)
     cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id)
     status = "FAILED"
     with signals_interrupt() as hold:
