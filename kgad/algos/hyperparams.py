@@ -27,9 +27,11 @@ class PPOConfig:
     gamma: float = 0.99  #: discount factor.
     gae_lambda: float = 0.95  #: GAE lambda.
     #: normalise each batch's advantages to zero mean and unit variance (TorchRL's GAE
-    #: ``average_gae``; common PPO practice, not the paper's). Where nearly every attempt succeeds
-    #: it blows the cost terms' small spread up to unit scale (the cube's collapse, README).
-    normalize_advantage: bool = True
+    #: ``average_gae``; common PPO practice, not the paper's). Off by default: where nearly every
+    #: attempt succeeds it blows the cost terms' small spread up to unit scale, and the cube's
+    #: `kg_prior=off` arm collapsed from 100% to 0% in one update with it; without it the same cell
+    #: learned and held (docs/results.md, experiment skill_diag).
+    normalize_advantage: bool = False
     clip_epsilon: float = 0.2  #: PPO ratio clipping range.
     entropy_coef: float = 1.0e-3  #: entropy bonus coefficient.
     critic_coef: float = 0.5  #: value-loss coefficient.
