@@ -26,8 +26,10 @@ def test_area_is_the_mean_value_over_the_span_and_the_ci_is_students_t():
     assert curves.mean_ci([0.5]) == (0.5, None)  # one seed: no interval
 
 
-def _log(uri: str, prior: str, seed: int, points: list[tuple[int, float, float]], base: float | None = None) -> None:
+def _log(uri: str, prior: str, seed: int, points: list[tuple[int, float, float]], base: float | None = None,
+         params: dict[str, str] | None = None) -> None:
     with store.cell_run(uri, "arms", f"gear-{prior}-s{seed}") as run:
+        run.log_params({"seed": str(seed), **(params or {})})
         run.set_tags({RUN.task: "gear", RUN.algo: "ppo", RUN.kg_prior: prior, RUN.budget: "screen",
                       RUN.seed: seed, RUN.mechanisms: "none" if prior == "off" else "bounds"})
         run.log_series([(RUN.success_rate, s, step) for step, s, _ in points]
@@ -73,6 +75,24 @@ def test_the_results_page_has_the_markers_make_reproduce_tables_writes_the_curve
     page = (root / "docs" / "results.md").read_text()
     assert "--readme $(RESULTS)" in recipe and "RESULTS := docs/results.md" in recipe
     assert begin in page and end in page and page.index(begin) < page.index(end)
+
+
+def test_cells_that_differ_in_a_setting_beyond_the_tags_are_separate_arms_not_seeds(tmp_path):
+    """As the tables split their rows: two learner settings of one task and prior are two arms,
+    each in its own row and legend, and the speed-up pairs only arms of the same setting."""
+    uri = f"sqlite:///{tmp_path}/c.db"
+    for norm, final in (("True", 0.0), ("False", 1.0)):
+        _log(uri, "off", 1, [(0, 0.0, -5.0), (2000, 1.0, 6.0), (4000, final, 6.0 * final)],
+             params={"algo.normalize_advantage": norm})
+    _log(uri, "on", 1, [(0, 1.0, 6.0), (2000, 1.0, 6.0), (4000, 1.0, 6.0)], params={"algo.normalize_advantage": "False"})
+    table = curves.arms(uri, "arms")
+    assert [(a.group[RUN.kg_prior], a.settings) for a in table] == [
+        ("off", {"algo.normalize_advantage": "False"}), ("off", {"algo.normalize_advantage": "True"}),
+        ("on", {"algo.normalize_advantage": "False"})]
+    assert [a.stats()["final"][0] for a in table[:2]] == [1.0, 0.0]  # not averaged into 50%
+    (speedup,) = curves.knowledge_speedups(table)  # the on arm pairs with the off arm of its setting
+    assert speedup["off_final_reward"] == 6.0 and speedup["on_reaches_at"] == 0
+    assert "| task | kg_prior | budget | algo.normalize_advantage | seeds |" in curves.markdown(table)
 
 
 def test_a_curve_without_its_untrained_point_reports_no_gain_or_area():

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from kgad.reports.readme import markers, write_between
-from kgad.reports.tables import GROUP_TAGS, cell_runs
+from kgad.reports.tables import GROUP_TAGS, cell_runs, split_params, tag_text
 from kgad.tracking.contract import RUN
 from kgad.tracking.uri import DEFAULT_URI
 
@@ -98,8 +98,14 @@ class Arm:
     curves: list[Curve]
 
     @property
+    def settings(self) -> dict[str, str]:
+        """The parameters beyond the tags that set this arm apart (:func:`split_params`)."""
+        return {k: v for k, v in self.group.items() if k not in GROUP_TAGS}
+
+    @property
     def name(self) -> str:
-        return f"{self.group[RUN.task]} kg_prior={self.group[RUN.kg_prior]}"
+        extra = "".join(f" {k.rsplit('.', 1)[-1]}={tag_text(v)}" for k, v in self.settings.items())
+        return f"{self.group[RUN.task]} kg_prior={self.group[RUN.kg_prior]}{extra}"
 
     def stats(self) -> dict[str, tuple[float, float | None]]:
         """Each statistic's mean and 95% half-width over the seeds."""
@@ -130,6 +136,7 @@ class Arm:
 def arms(uri: str, experiment: str) -> list[Arm]:
     """The experiment's arms (FINISHED cells with a learning curve), sorted by their tags."""
     client, runs = cell_runs(uri, experiment, "kgad.reports.curves")
+    split = split_params(runs)  # as the tables split: replicates share every setting but the seed
     groups: dict[tuple[str, ...], list[Curve]] = {}
     for run in runs:
         if run.info.status != "FINISHED":
@@ -139,15 +146,15 @@ def arms(uri: str, experiment: str) -> list[Arm]:
         steps = sorted(set(history[RUN.success_rate]) & set(history[RUN.grasp_reward]))
         if len(steps) < 2:
             continue  # no learning curve (eval_every 0)
-        key = tuple(run.data.tags.get(t, "") for t in GROUP_TAGS)
+        key = (*(run.data.tags.get(t, "") for t in GROUP_TAGS), *(run.data.params.get(p, "") for p in split))
         groups.setdefault(key, []).append(Curve(
             seed=run.data.tags.get(RUN.seed, "?"), steps=tuple(steps),
             success=tuple(history[RUN.success_rate][s] for s in steps),
             reward=tuple(history[RUN.grasp_reward][s] for s in steps),
             base_success=run.data.metrics.get(RUN.base(RUN.success_rate)),
         ))
-    return [Arm(dict(zip(GROUP_TAGS, key, strict=True)), sorted(groups[key], key=lambda c: (len(c.seed), c.seed)))
-            for key in sorted(groups)]
+    return [Arm(dict(zip((*GROUP_TAGS, *split), key, strict=True)),
+                sorted(groups[key], key=lambda c: (len(c.seed), c.seed))) for key in sorted(groups)]
 
 
 def _cell(value: tuple[float, float | None], fmt: str, unit: str = "") -> str:
@@ -163,7 +170,8 @@ def markdown(table: list[Arm]) -> str:
     """Per arm: seeds, untrained, final and prior success, the gain, convergence and the area
     (mean ± 95% half-width over seeds; no half-width for one seed); then each task's knowledge
     speed-up (the attempts at which kg_prior=on first reaches kg_prior=off's final reward)."""
-    head = ["task", "kg_prior", "budget", "seeds", "untrained success", "final success", "gain (points)",
+    extra = list(table[0].settings) if table else []
+    head = ["task", "kg_prior", "budget", *extra, "seeds", "untrained success", "final success", "gain (points)",
             "prior alone", "converged at (attempts)", "mean success while learning"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for arm in table:
@@ -172,7 +180,7 @@ def markdown(table: list[Arm]) -> str:
                if k in ("untrained", "final", "gain", "prior", "auc")}
         lines.append("| " + " | ".join([
             arm.group[RUN.task], arm.group[RUN.kg_prior], arm.group[RUN.budget],
-            ",".join(c.seed for c in arm.curves), _cell(pct["untrained"], ".0f", "%"),
+            *(tag_text(arm.settings[k]) for k in extra), ",".join(c.seed for c in arm.curves), _cell(pct["untrained"], ".0f", "%"),
             _cell(pct["final"], ".1f", "%"), _cell(pct["gain"], ".0f"),
             _cell(pct["prior"], ".1f", "%") if "prior" in pct else "-",
             _cell(s["convergence"], ".0f"), _cell(pct["auc"], ".1f", "%"),
@@ -192,11 +200,13 @@ def markdown(table: list[Arm]) -> str:
 def knowledge_speedups(table: list[Arm]) -> list[dict[str, Any]]:
     """Per task and budget with both arms (``kg_prior=off``, no mechanism, and ``kg_prior=on``; a
     single mechanism's arm is neither): the off arm's final mean reward, the attempts at which the
-    on arm's mean reward first reaches it, the off arm's mean convergence, and their ratio."""
-    by = {(a.group[RUN.task], a.group[RUN.budget], a.group[RUN.kg_prior], a.group[RUN.mechanisms]): a for a in table}
+    on arm's mean reward first reaches it, the off arm's mean convergence, and their ratio. Arms
+    are paired only at the same settings beyond the tags (:attr:`Arm.settings`)."""
+    by = {(a.group[RUN.task], a.group[RUN.budget], a.group[RUN.kg_prior], a.group[RUN.mechanisms],
+           *a.settings.values()): a for a in table}
     out = []
-    for (task, budget, prior, mechanisms), off in sorted(by.items()):
-        on = next((a for k, a in by.items() if k[:3] == (task, budget, "on")), None)
+    for (task, budget, prior, mechanisms, *settings), off in sorted(by.items()):
+        on = next((a for k, a in by.items() if k[:3] == (task, budget, "on") and list(k[4:]) == settings), None)
         if (prior, mechanisms) != ("off", "none") or on is None:
             continue
         _, _, off_reward = off.mean_curve()
@@ -221,7 +231,8 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
     fig, axes = plt.subplots(2, max(1, len(tasks)), figsize=(4.2 * max(1, len(tasks)), 6), squeeze=False)
     for col, task in enumerate(tasks):
         for arm in (a for a in table if a.group[RUN.task] == task):
-            label = f"kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}, {len(arm.curves)} seed(s))"
+            extra = "".join(f", {k.rsplit('.', 1)[-1]}={tag_text(v)}" for k, v in arm.settings.items())
+            label = f"kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}{extra}, {len(arm.curves)} seed(s))"
             for row, attr in ((0, "success"), (1, "reward")):
                 steps, ys = arm.at_shared_steps(attr)
                 line, = axes[row][col].plot(steps, ys.mean(axis=0), marker="o", markersize=3, label=label)

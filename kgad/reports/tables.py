@@ -175,7 +175,7 @@ def split_params(runs: list) -> list[str]:
     return sorted(split)
 
 
-def _tag(text: str) -> str:
+def tag_text(text: str) -> str:
     """A tag as a cell: a number to 4 significant digits, "-" for a tag the runs lack."""
     try:
         return f"{float(text):.4g}"
@@ -189,7 +189,7 @@ def markdown(table: list[Row]) -> str:
     head = [*keys, "seeds", *COLUMNS.values(), "not finished"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in table:
-        cells = [_tag(r.group[t]) for t in keys] + [",".join(r.seeds) or "-"]
+        cells = [tag_text(r.group[t]) for t in keys] + [",".join(r.seeds) or "-"]
         for m in COLUMNS:
             if m not in r.mean:
                 cells.append("-")
