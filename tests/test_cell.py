@@ -80,6 +80,14 @@ def test_smoke_cell_leaves_a_finished_run_with_eval_reward(tmp_path):
     parts = sum(m[k] for k in ("time/graph_s", "time/train_s", "time/eval_s", "time/base_eval_s", "time/logging_s",
                                "time/media_s"))
     assert 0 < parts <= m["time/cell_s"] and m["time/startup_s"] > 0
+    # MLflow the way its users expect: its own context tags, the verdict as the description, a
+    # name that starts with what sweeps vary, no "None" tags, result params only, system metrics
+    assert tags["mlflow.user"] and tags["git_commit"].startswith(tags["mlflow.source.git.commit"])  # ours: +dirty
+    assert tags["mlflow.note.content"].startswith("result: the trained policy") and tags["mlflow.note.content"] in proc.stdout
+    assert run.info.run_name.startswith("kgon-cube-force-bin4-s0")
+    assert "None" not in tags.values() and "swept_value" not in tags
+    assert not [k for k in run.data.params if k.split(".")[0] in ("tracking", "quiet", "resume")]
+    assert "system/cpu_utilization_percentage" in run.data.metrics
     # the summary is in the job's log file too
     assert "result: the trained policy" in (tmp_path / "run" / "run.log").read_text()
 

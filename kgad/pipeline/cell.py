@@ -15,11 +15,11 @@ import torch
 from kgad.algos import EvalResult, TrainResult, evaluate, train
 from kgad.algos.evaluation import ZeroAction, policy_module
 from kgad.envs.grasp import OBS_DIM
-from kgad.pipeline.config import Config, as_container, as_yaml
+from kgad.pipeline.config import Config, as_yaml
 from kgad.pipeline.envs import CellEnvs, action_dim
-from kgad.pipeline.identity import cell_identity, tags_of
+from kgad.pipeline.identity import cell_identity, result_params, run_name, tags_of
 from kgad.pipeline.resolve import Resolution, resolve_cell
-from kgad.pipeline.summary import print_summary
+from kgad.pipeline.summary import print_summary, verdict
 from kgad.reports import figures
 from kgad.tracking import store
 from kgad.tracking.contract import RUN
@@ -105,10 +105,10 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
     tags = {**tags_of(cfg), **(identity or cell_identity(cfg))}
     if cfg.tracking.parent_run:
         tags[RUN.parent] = cfg.tracking.parent_run
-    run_name = f"{cfg.task.name}-{cfg.algo.name}-{cfg.parameter.name}-kg{cfg.kg_prior.name}-s{cfg.seed}"
-    with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, run_name, start_time=started_at) as run:
+    name = run_name(cfg)
+    with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, name, start_time=started_at) as run:
         run.set_tags(tags)
-        run.log_params(store.flatten(as_container(cfg)))
+        run.log_params(result_params(cfg))
         run.log_text(resolved_yaml, RUN.config_file)
 
         tic = time.perf_counter()
@@ -116,8 +116,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
         graph_s = time.perf_counter() - tic
         run.log_json(res.as_dict(), RUN.design_file)
         run.log_params({f"design.resolved.{k}": repr(v) for k, v in res.design.as_dict().items()})
-        swept_value = getattr(res.design, res.swept)
-        run.set_tags({RUN.value: swept_value, RUN.swept_value: swept_value})
+        run.set_tags({RUN.value: getattr(res.design, res.swept)})  # the swept parameter's value, as resolved
 
         np.random.seed(cfg.seed)
         envs = CellEnvs.build(cfg, res)
@@ -170,7 +169,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
             step=trained.frames,  # the end of the learning curves
         )
         tic, logged = time.perf_counter(), run.logging_time
-        png = figures.reward_curve(trained.curves, run.artifact_dir / RUN.curve_figure, run_name)
+        png = figures.reward_curve(trained.curves, run.artifact_dir / RUN.curve_figure, name)
         run.log_file(png)
         if cfg.sim.gif:
             run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / RUN.grasp_gif, cfg.seed,
@@ -179,6 +178,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
         torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
         run.log_file(run.artifact_dir / RUN.policy_file)
         run.log_policy_model(policy_module(trained.actor), OBS_DIM)
+        run.describe(verdict(result, cfg.kg_prior.action_prior, cfg.env.name == "skill"))
         wall = time.perf_counter() - start  # one duration: the summary's, time/cell_s and the run's in MLflow
         run.log_metrics({RUN.time_cell: wall, RUN.time_logging: run.logging_time, RUN.time_media: media_s},
                         step=trained.frames)

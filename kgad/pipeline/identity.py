@@ -24,9 +24,19 @@ def mechanisms_of(cfg: Config) -> str:
     return ",".join(m for m in MECHANISMS if getattr(cfg.kg_prior, m)) or "none"
 
 
+def run_name(cfg: Config) -> str:
+    """The run's name, what sweeps vary first (so the UI's truncated names still tell cells
+    apart): the knowledge arm, the task, the swept parameter with its bin or value, the seed, then
+    the learner and budget."""
+    where = (f"-bin{cfg.parameter.bin}" if cfg.parameter.bin is not None
+             else f"={cfg.parameter.value:g}" if cfg.parameter.value is not None else "")
+    return f"kg{cfg.kg_prior.name}-{cfg.task.name}-{cfg.parameter.name}{where}-s{cfg.seed}-{cfg.algo.name}-{cfg.budget.name}"
+
+
 def tags_of(cfg: Config) -> dict[str, object]:
-    """The tags that say which cell a run is (task, learner, parameter, knowledge, budget, env, seed)."""
-    return {
+    """The tags that say which cell a run is (task, learner, parameter, knowledge, budget, env,
+    seed); a bin or value that is not set is no tag (never the text "None")."""
+    tags = {
         RUN.task: cfg.task.name,
         RUN.algo: cfg.algo.name,
         RUN.parameter: cfg.parameter.name,
@@ -41,6 +51,16 @@ def tags_of(cfg: Config) -> dict[str, object]:
         **{RUN.mechanism(m): bool(getattr(cfg.kg_prior, m)) for m in MECHANISMS},
         RUN.experience: bool(cfg.kg_prior.fixed and cfg.kg_prior.experience),
     }
+    return {k: v for k, v in tags.items() if v is not None}
+
+
+def result_params(cfg: Config) -> dict[str, str]:
+    """The config as the run's params: every value that makes its result, flattened
+    (``algo.lr``), without :data:`RESULT_INDEPENDENT` (where it logs, quiet, resume, ...)."""
+    from kgad.tracking.store import flatten
+
+    return {k: v for k, v in flatten(as_container(cfg)).items()
+            if not any(k == key or k.startswith(key + ".") for key in RESULT_INDEPENDENT)}
 
 
 def cell_identity(cfg: Config) -> dict[str, str]:

@@ -97,8 +97,10 @@ class SweepRun(Callback):
         cells = sweep_cells(config)
         refuse_bad_cells(cells, config.hydra.job.config_name, uri)
         client, exp_id = store.open_experiment(uri, experiment)
+        from mlflow.tracking.context.registry import resolve_tags
+
         run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
-            RUN.sweep: "true", RUN.sweep_dir: str(Path(config.hydra.sweep.dir).resolve()),
+            **resolve_tags(), RUN.sweep: "true", RUN.sweep_dir: str(Path(config.hydra.sweep.dir).resolve()),
             RUN.sweep_overrides: " ".join(config.hydra.overrides.task), RUN.sweep_cells: str(len(cells)),
         })
         client.log_text(run.info.run_id, "\n".join(" ".join(c) for c in cells) + "\n", RUN.sweep_cells_file)

@@ -23,7 +23,6 @@ class RunContract:
     seed: str = "seed"
     bin: str = "bin"
     value: str = "value"  #: the swept parameter's value in the cell (SI units)
-    swept_value: str = "swept_value"  #: the same value, as resolved (the tag `value` is rewritten to it)
     experience: str = "experience"  #: whether recorded design experience could reach the cell
     train_reward: str = "train_reward"  #: the training reward's source: config or graph
     eval_reward: str = "eval_reward"  #: the evaluation reward's source (always config: the one yardstick)

@@ -98,6 +98,10 @@ class CellRun:
         self.client.log_artifact(self.run_id, str(path))
         self.logging_time += time.perf_counter() - tic
 
+    def describe(self, text: str) -> None:
+        """The run's description in the MLflow UI (MLflow's tag ``mlflow.note.content``)."""
+        self.set_tags({"mlflow.note.content": text})
+
     def log_policy_model(self, module: Any, obs_dim: int, name: str = RUN.policy_model_name) -> str:
         """Log ``module`` (``observation -> action``) as an MLflow logged model of this run, with
         its signature, so ``mlflow.pytorch.load_model`` and ``mlflow.pyfunc.load_model`` of
@@ -258,9 +262,14 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
     began, before the store was opened); end it FINISHED, KILLED on SIGTERM or SIGINT
     (:class:`Interrupted`, re-raised), or FAILED with the error recorded (re-raised). Its temporary
     artifact folder is removed at the end."""
+    from mlflow.tracking.context.registry import resolve_tags
+
     client, exp_id = open_experiment(uri, experiment)
-    run = client.create_run(exp_id, run_name=run_name, start_time=start_time)
+    # MLflow's own context tags (mlflow.user, mlflow.source.*, mlflow.source.git.commit), as a
+    # fluent mlflow.start_run would set them
+    run = client.create_run(exp_id, run_name=run_name, start_time=start_time, tags=resolve_tags())
     cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id)
+    monitor = system_metrics(run.info.run_id, uri)
     status = "FAILED"
     with signals_interrupt() as hold:
         try:
@@ -275,8 +284,30 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
             raise
         finally:
             hold()  # a signal now must not leave the run open
+            if monitor is not None:
+                monitor.finish()
             client.set_terminated(cell.run_id, status)
             shutil.rmtree(cell.artifact_dir, ignore_errors=True)
+
+
+#: Seconds between two samples of a run's system metrics (CPU, memory, disk, network: system/*).
+SYSTEM_METRICS_INTERVAL = 10.0
+
+
+def system_metrics(run_id: str, uri: str) -> Any:
+    """MLflow's system-metrics monitor on the run (``system/*`` every
+    :data:`SYSTEM_METRICS_INTERVAL` s, as ``mlflow.enable_system_metrics_logging`` gives a fluent
+    run), started; None where psutil is missing."""
+    import logging
+
+    try:
+        from mlflow.system_metrics.system_metrics_monitor import SystemMetricsMonitor
+    except ImportError:
+        return None
+    logging.getLogger("mlflow.system_metrics").setLevel(logging.WARNING)  # its start and stop lines
+    monitor = SystemMetricsMonitor(run_id, sampling_interval=SYSTEM_METRICS_INTERVAL, tracking_uri=uri)
+    monitor.start()
+    return monitor
 
 
 def _record_error(cell: CellRun, err: BaseException) -> None:
