@@ -103,7 +103,7 @@ def replay(run_id: str, overrides: list[str], uri: str = DEFAULT_URI, attempts: 
     report: dict[str, Any] = {"run_id": run_id, "attempts": episodes * grasps, **result.metrics(RUN.eval_prefix),
                               "design": res.design.as_dict(), "sources": dict(res.sources)}
     if gif is not None:
-        report["gif"] = str(record_grasp(envs.make_eval, policy, gif, cfg.seed))
+        report["gif"] = str(record_grasp(envs.make_eval, policy, gif, cfg.seed, progress=True, camera=cfg.sim.camera))
     print(f"kgad.replay: success {result.success_rate:.1%}, grasp reward {report[RUN.grasp_reward]:.3f}, "
           f"design {res.design.as_dict()}", file=sys.stderr, flush=True)
     return report

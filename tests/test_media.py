@@ -104,3 +104,31 @@ def test_record_gif_size_and_overlay(tmp_path, monkeypatch):
     near = np.abs(gif[CORNER] - annotated[CORNER].astype(int)).mean()
     far = np.abs(gif[CORNER] - raw[CORNER].astype(int)).mean()
     assert near < far
+
+
+def test_the_task_view_is_fixed_on_area_and_place_target_which_is_marked_then_removed(tmp_path):
+    """The default GIF camera does not move with the gripper (the lift and carry read as motion);
+    it frames the area's centre and the place target; the target's disc is in the frames and gone
+    from the scene afterwards."""
+    env = _make_env()
+    try:
+        env.reset(seed=0)
+        task = env.unwrapped.task
+        view = media.task_view(env)
+        assert np.allclose(view["target"][:2], 0.5 * (np.array(task.centre) + task.place_target[:2]))
+        assert view["target"][2] == task.top + 0.5 * task.lift_height
+        bodies = dict(env.unwrapped.sim.bodies)
+        seen: list[bool] = []
+        original = env.unwrapped.sim.render
+
+        def render(**kw: Any) -> np.ndarray:
+            seen.append(media.PLACE_MARKER in env.unwrapped.sim.bodies and kw["target"] == view["target"])
+            return original(**kw)
+
+        env.unwrapped.sim.render = render  # type: ignore[method-assign]
+        media.record_gif(env, lambda obs: np.array([0, 0, 1, 0, 0], dtype=np.float32), tmp_path / "ep.gif",
+                         seed=0, every=1, max_steps=4)
+        assert seen and all(seen)  # every frame: the same fixed view, the target marked
+        assert env.unwrapped.sim.bodies == bodies  # the marker is gone: pictures change no physics
+    finally:
+        env.close()

@@ -5,8 +5,9 @@ step of the wrapped env; a grasp-level step is a whole attempt (one frame), so t
 control steps are drawn here, with a camera and an overlay of each step's phase and force.
 
 The GIF is meant to be read by a person judging a grasp: frames are 480x360 by default, the
-camera follows the scene (its target is the midpoint of the object and the gripper's TCP, see
-:func:`follow_view`), and every frame carries an overlay (:func:`annotate`) in its top-left corner
+camera is fixed on the whole task (:func:`task_view`: the object's area, the lift, the carry and
+the place target, marked by a red disc) or, with ``follow``, follows the fingers and the object
+(:func:`follow_view`), and every frame carries an overlay (:func:`annotate`) in its top-left corner
 with the step number, the episode phase (``info["phase"]`` of the env) and the clamping force.
 """
 
@@ -20,11 +21,16 @@ from typing import Any
 
 import numpy as np
 
+from kgad.sim.scene import TABLE_TOP
+
 DEFAULT_SIZE: tuple[int, int] = (480, 360)
 """Default GIF frame size (width, height) in pixels."""
 
 DEFAULT_VIEW: dict[str, float] = {"distance": 0.36, "yaw": 40.0, "pitch": -20.0}
 """Close-up camera around the followed target (keywords of :meth:`kgad.sim.client.Sim.render`)."""
+
+#: The sim's name of the place target's disc while a GIF is recorded.
+PLACE_MARKER = "place_marker"
 
 FONT_SIZE = 16
 """Overlay text size in pixels (where Pillow's default font is scalable)."""
@@ -92,6 +98,22 @@ def follow_view(env: Any, camera: Mapping[str, Any] | None = None) -> dict[str, 
     return view
 
 
+#: The fixed camera of :func:`task_view` (keywords of :meth:`kgad.sim.client.Sim.render`).
+TASK_VIEW: dict[str, float] = {"distance": 0.34, "yaw": 0.0, "pitch": -10.0}
+
+
+def task_view(env: Any, camera: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """A fixed view of the whole task: its target midway between the area's centre and the place
+    target, half the lift above the object's top, seen from :data:`TASK_VIEW` (0 yaw: across
+    the carry); ``camera`` overrides any keyword."""
+    view: dict[str, Any] = {**TASK_VIEW, **(camera or {})}
+    if "target" not in view:
+        task = env.unwrapped.task
+        x, y = 0.5 * (task.centre[0] + task.place_target[0]), 0.5 * (task.centre[1] + task.place_target[1])
+        view["target"] = (float(x), float(y), float(task.top + 0.5 * task.lift_height))
+    return view
+
+
 def record_gif(
     env: Any,
     policy: Callable[[np.ndarray], np.ndarray],
@@ -102,11 +124,13 @@ def record_gif(
     max_steps: int | None = None,
     camera: dict[str, Any] | None = None,
     progress: bool = False,
+    follow: bool = False,
 ) -> dict[str, Any]:
     """Run one episode of ``policy`` in ``env`` and write every ``every``-th frame to a GIF.
 
     Frames come from the environment's simulation with the CPU TinyRenderer at ``size``
-    (width, height), whatever the env's ``render_mode``. The camera follows the midpoint of the
+    (width, height), whatever the env's ``render_mode``. The camera is fixed on the task
+    (:func:`task_view`, the place target marked) or, with ``follow``, follows the midpoint of the
     object and the TCP each frame (:func:`follow_view`); ``camera`` overrides its keywords (of
     :meth:`kgad.sim.client.Sim.render`: target, distance, yaw, pitch). Each frame is labelled by
     :func:`annotate` with its step (0 for the reset), phase and clamping force. ``policy`` maps
@@ -121,13 +145,18 @@ def record_gif(
     width, height = int(size[0]), int(size[1])
 
     def frame(step: int, info: Mapping[str, Any]) -> np.ndarray:
-        image = sim.render(width=width, height=height, **follow_view(env, camera))
+        view = follow_view(env, camera) if follow else task_view(env, camera)
+        image = sim.render(width=width, height=height, **view)
         return annotate(image, step, info)
 
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
     obs, info = env.reset(seed=seed)
+    if not follow:
+        target = base.task.place_target
+        sim.remove(PLACE_MARKER)
+        sim.add_marker(PLACE_MARKER, (float(target[0]), float(target[1]), TABLE_TOP + 0.0006))
     frames = [frame(0, info)]
     limit = max_steps if max_steps is not None else getattr(base, "max_episode_steps", 200)
     steps = 0
@@ -145,5 +174,6 @@ def record_gif(
     fps = float(base.metadata.get("render_fps", 20)) / max(int(every), 1)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    sim.remove(PLACE_MARKER)  # pictures only: the scene is as it was
     iio.imwrite(path, np.stack(frames), extension=".gif", duration=int(round(1000.0 / fps)), loop=0)
     return {**info, "frames": len(frames), "steps": steps}

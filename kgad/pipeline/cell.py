@@ -75,7 +75,8 @@ def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callab
 CURVE_SEED_OFFSET = 500_000
 
 
-def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int, progress: bool = False) -> Path:
+def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int, progress: bool = False,
+                 camera: Any = None) -> Path:
     """One evaluation grasp of the trained policy, rendered to a GIF (a skill's attempt drawn
     control step by control step: its planned sequence for the policy's action)."""
     from kgad.algos.evaluation import EVAL_SEED_OFFSET, numpy_policy
@@ -83,13 +84,15 @@ def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: 
     from kgad.envs.skill import GraspSkill
 
     env, policy, first = make_env(), numpy_policy(actor), seed + EVAL_SEED_OFFSET
+    view = {} if camera is None else {"follow": camera.follow, "camera": {
+        "distance": camera.distance, "yaw": camera.yaw, "pitch": camera.pitch}}
     try:
         if isinstance(env, GraspSkill):
             obs, _ = env.reset(seed=first)
             controller, _ = env.plan(policy(obs), obs)
-            record_gif(env.env, controller, path, seed=first, progress=progress)  # the same seed: the same state
+            record_gif(env.env, controller, path, seed=first, progress=progress, **view)  # same seed, same state
         else:
-            record_gif(env, policy, path, seed=first, progress=progress)
+            record_gif(env, policy, path, seed=first, progress=progress, **view)
     finally:
         env.close()
     return path
@@ -173,7 +176,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
         run.log_file(png)
         if cfg.sim.gif:
             run.log_file(record_grasp(make_eval_env, trained.actor, run.artifact_dir / RUN.grasp_gif, cfg.seed,
-                                      progress=not cfg.quiet))
+                                      progress=not cfg.quiet, camera=cfg.sim.camera))
         media_s = time.perf_counter() - tic - (run.logging_time - logged)
         torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
         run.log_file(run.artifact_dir / RUN.policy_file)

@@ -167,11 +167,24 @@ class EnvConfig:
 
 
 @dataclass
+class CameraConfig:
+    """The grasp GIF's camera (keywords of kgad.sim.client.Sim.render)."""
+
+    #: false: a fixed side view of the whole task (the object's area, the lift and carry, the place
+    #: target, marked); true: a close-up that follows the fingers and the object.
+    follow: bool = False
+    distance: float = 0.34  #: from the camera to its target [m].
+    yaw: float = 0.0  #: about the vertical [deg]; 0 looks across the carry direction (+x).
+    pitch: float = -10.0  #: [deg], negative looks down.
+
+
+@dataclass
 class SimConfig:
     """Simulation options of a cell."""
 
     arm: Arm = Arm.kuka  #: kuka (default, as in the paper) or floating.
     gif: bool = True  #: record one evaluation grasp of the trained policy as a GIF artifact.
+    camera: CameraConfig = field(default_factory=CameraConfig)  #: the GIF's view (sim.camera.*).
 
 
 @dataclass

@@ -118,6 +118,15 @@ class Sim:
         if body is not None:
             self.client.removeBody(body)
 
+    def add_marker(self, name: str, position: tuple[float, float, float], radius: float = 0.025,
+                   rgba: tuple[float, float, float, float] = (0.85, 0.1, 0.1, 0.7)) -> int:
+        """A flat disc that is seen and never touched (no collision shape, no mass): e.g. where
+        an object is to be placed, for pictures."""
+        c = self.client
+        shape = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=0.001, rgbaColor=list(rgba))
+        return self.add(name, c.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1,
+                                                baseVisualShapeIndex=shape, basePosition=list(position)))
+
     def __getitem__(self, name: str) -> int:
         try:
             return self.bodies[name]

@@ -108,4 +108,4 @@ RUN = RunContract()
 #: (:func:`kgad.pipeline.identity.cell_identity`) and never splitting a table's rows
 #: (:mod:`kgad.reports.tables`): where it is logged, whether it prints progress or skips a
 #: finished twin, the evaluation's processes (the same figures with any number), whether a GIF is recorded.
-RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif")
+RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif", "sim.camera")
