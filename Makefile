@@ -67,7 +67,7 @@ TABLES := ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms skill_l
 
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the tables of docs/results.md from its runs (kgad.reports.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.tracking.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
-	for e in $(TABLES); do $(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme $(RESULTS) --missing-ok || exit 1; done
+	for e in $(TABLES); do $(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme $(RESULTS) --figure experiments/figures/$$e.png --missing-ok || exit 1; done
 	$(PY) -m kgad.reports.curves --tracking-uri $(TRACKING_URI) --experiment skill_arms --readme $(RESULTS) --figure experiments/figures/skill_arms_curves.png --missing-ok
 
 ppo-baseline: $(STAMP)  ## plain PPO on the cube at the best setting of experiment=ppo_search (read from its runs in $(TRACKING_URI)), 3 seeds x budget=paper,long

@@ -314,6 +314,24 @@ def test_render_png(shipped, tmp_path):
     assert len(data) > 50_000
 
 
+def test_the_picture_is_readable_at_2000_px_and_can_show_one_task_or_one_layer(shipped, tmp_path):
+    from PIL import Image
+
+    from kgad.kg.diagram import layer_nodes, make_drawing, task_nodes
+    from kgad.kg.graph import KGAD
+
+    whole = render_png(shipped, tmp_path / "all.png")
+    assert max(Image.open(whole).size) <= 2000
+    egg = task_nodes(shipped, "egg")
+    assert {KGAD.Egg, KGAD.Eggshell} <= egg and KGAD.Cube not in egg and KGAD.Gear not in egg
+    category = layer_nodes(shipped, ["category"])
+    assert KGAD.TwoFingerTranslationalGripper in category and KGAD.Egg not in category
+    drawn = {n for n in make_drawing(shipped, (), True, egg).nodes}
+    assert KGAD.Egg in drawn and KGAD.Cube not in drawn and len(drawn) < len(make_drawing(shipped, (), True).nodes)
+    with pytest.raises(ValueError, match="layer 'physics' is not allowed: choose from category, capability"):
+        layer_nodes(shipped, ["physics"])
+
+
 def test_render_png_is_deterministic(tmp_path):
     first = render_png(_add_experience(_parse()), tmp_path / "1.png").read_bytes()
     second = render_png(_add_experience(_reversed_blank_ids(_parse())), tmp_path / "2.png").read_bytes()

@@ -101,6 +101,9 @@ def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finis
     children = [r for r in final if r.data.tags.get(RUN.parent) == resumed.info.run_id]
     assert len(children) == len(SEEDS) - len(finished)
     assert f"sweep ended: {len(SEEDS)}/{len(SEEDS)} cells done" in err
+    # the resumed sweep's comparison of the cells it ran, on its parent run, for the UI
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    assert {"ablation.png", "comparison.md"} <= {a.path for a in client.list_artifacts(resumed.info.run_id)}
 
 
 WRITER = textwrap.dedent("""

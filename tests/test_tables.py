@@ -58,6 +58,29 @@ def test_the_readme_is_rewritten_between_the_markers_only(store, tmp_path, capsy
         write_between(tmp_path / "README.md", "<!-- x -->", "<!-- y -->", "t", "kgad.reports.tables")
 
 
+def test_the_bar_chart_is_drawn_and_linked_from_the_tables_section_relative_to_its_page(store, tmp_path):
+    begin, end = markers("learners_cube")
+    page = tmp_path / "docs" / "results.md"
+    page.parent.mkdir()
+    page.write_text(f"{begin}\n{end}\n")
+    figure = tmp_path / "experiments" / "figures" / "learners_cube.png"
+    assert main(["--tracking-uri", store, "--readme", str(page), "--figure", str(figure)]) == 0
+    assert figure.stat().st_size > 10_000
+    assert "](../experiments/figures/learners_cube.png)" in page.read_text()
+
+
+def test_a_sweeps_rows_are_its_own_cells(store):
+    client = MlflowClient(tracking_uri=store)
+    exp = client.get_experiment_by_name("learners_cube").experiment_id
+    parent = client.create_run(exp, tags={"kgad.sweep": "true"}).info.run_id
+    run = client.create_run(exp, tags={"task": "cube", "algo": "td3", "kg_prior": "on", "seed": "1",
+                                       "mlflow.parentRunId": parent})
+    client.log_metric(run.info.run_id, "eval/success_rate", 1.0)
+    client.set_terminated(run.info.run_id, "FINISHED")
+    assert [r.group["algo"] for r in rows(store, "learners_cube", parent=parent)] == ["td3"]
+    assert {r.group["algo"] for r in rows(store, "learners_cube")} == {"ppo", "sac", "td3"}
+
+
 def test_a_missing_store_or_experiment_is_refused_by_name(store, tmp_path):
     with pytest.raises(SystemExit, match="names no SQLite file"):
         rows(f"sqlite:///{tmp_path}/typo.db", "learners_cube")

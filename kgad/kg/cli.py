@@ -10,7 +10,8 @@ graph). Where the answer is data, the last line of stdout is one JSON object; lo
                            a mutually consistent design, with the source of each value
   query "SELECT ..."       a SPARQL SELECT or ASK over the graph
   validate                 SHACL validation; exit 1 with the violations listed if it fails
-  show [--out DIR]         the graph as a PNG and an interactive HTML page (experience highlighted)
+  show [--out DIR] [--layer L] [--task T]   the graph (or one layer's, one task's part) as a PNG and an
+                           interactive HTML page (experience highlighted)
   export [--format cypher|neosemantics] [--out FILE]   for Neo4j users
 
 Writing an experiment's optima back into the graph reads MLflow runs: ``python -m kgad.reports.writeback``.
@@ -175,14 +176,26 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_show(args: argparse.Namespace) -> dict[str, Any]:
     from kgad import kg
-    from kgad.kg.diagram import experience_nodes
+    from kgad.kg.diagram import experience_nodes, layer_nodes, task_nodes
     from kgad.kg.draw import render_html, render_png
 
     graph = kg.load_graph(args.graph)
     out = Path(args.out)
     highlight = experience_nodes(graph)
-    png = render_png(graph, out / "kgad-graph.png", highlight=highlight)
-    html = render_html(graph, out / "kgad-graph.html", highlight=highlight)
+    only = None
+    try:
+        if args.layer:
+            only = layer_nodes(graph, args.layer)
+        if args.task:
+            near = task_nodes(graph, args.task)
+            only = near if only is None else only & near
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+    stem = "-".join(["kgad-graph", *([args.task] if args.task else []), *args.layer])
+    part = ", ".join([*([f"task {args.task}"] if args.task else []), *(f"{layer} layer" for layer in args.layer)])
+    title = f"kgad knowledge graph{f': {part}' if part else ''}"
+    png = render_png(graph, out / f"{stem}.png", highlight=highlight, only=only, title=title)
+    html = render_html(graph, out / f"{stem}.html", highlight=highlight, only=only, title=title)
     return {"png": str(png), "html": str(html), "highlighted": len(highlight), "triples": len(graph)}
 
 
@@ -218,7 +231,11 @@ def parser() -> argparse.ArgumentParser:
                    help="use only experience whose runs trained at least this many frames (default 0)")
     command("query", cmd_query, "a SPARQL SELECT or ASK").add_argument("sparql")
     command("validate", cmd_validate, "SHACL validation")
-    command("show", cmd_show, "draw the graph (PNG + HTML)").add_argument("--out", default="outputs/kg")
+    p = command("show", cmd_show, "draw the graph (PNG of at most 2000 px + HTML)")
+    p.add_argument("--out", default="outputs/kg")
+    p.add_argument("--layer", action="append", default=[], choices=("category", "capability", "implementation"),
+                   help="draw only this layer's nodes (repeat for several)")
+    p.add_argument("--task", default=None, help="draw only what the graph says about this task's object (e.g. egg)")
     p = command("export", cmd_export, "export for Neo4j")
     p.add_argument("--format", choices=("cypher", "neosemantics"), default="cypher")
     p.add_argument("--out", default=None)

@@ -29,11 +29,14 @@ __all__ = [
     "KIND_NAMES",
     "Arc",
     "Drawing",
+    "LAYERS",
     "experience_nodes",
+    "layer_nodes",
     "make_drawing",
     "node_hover",
     "node_size",
     "node_text",
+    "task_nodes",
 ]
 
 #: Fill colour of each kind of drawn node (see :func:`kgad.kg.draw.render_png`).
@@ -203,8 +206,48 @@ def node_hover(split: Split, term: Node, max_lines: int = 24) -> str:
     return "\n".join(lines)
 
 
-def make_drawing(graph: rdflib.Graph, highlight: Iterable[Node] | None, collapse: bool) -> Drawing:
-    """Choose, classify and lay out the drawn nodes.
+#: The model's layers (paper 3.1.1) by the names ``show --layer`` takes.
+LAYERS: dict[str, URIRef] = {"category": KGAD.CategoryLayer, "capability": KGAD.CapabilityParameterLayer,
+                             "implementation": KGAD.ImplementationLayer}
+
+
+def layer_nodes(graph: rdflib.Graph, layers: Iterable[str]) -> set[Node]:
+    """The nodes in any of ``layers`` (names of :data:`LAYERS`): a node lies in the layer of its
+    class (``rdf:type?/rdfs:subClassOf*/kgad:layer``); ValueError naming the allowed names."""
+    chosen = list(layers)
+    unknown = [name for name in chosen if name not in LAYERS]
+    if unknown:
+        raise ValueError(f"layer {unknown[0]!r} is not allowed: choose from {', '.join(LAYERS)}")
+    query = ("SELECT DISTINCT ?n WHERE { ?n rdf:type?/rdfs:subClassOf*/kgad:layer ?layer . VALUES ?layer { "
+             + " ".join(f"<{LAYERS[name]}>" for name in chosen) + " } }")
+    return {row[0] for row in graph.query(query, initNs={"rdf": RDF, "rdfs": RDFS, "kgad": KGAD})}  # type: ignore[index]
+
+
+def task_nodes(graph: rdflib.Graph, task: str, hops: int = 2) -> set[Node]:
+    """What the graph says about one task's object: the nodes within ``hops`` arcs of it (either
+    direction, not through ``rdf:type`` or ``rdfs:subClassOf``, which would reach everything), and
+    their classes. ValueError naming the graph's tasks for an unknown one."""
+    from kgad.kg.entities import object_node
+
+    start = object_node(graph, task)
+    near: set[Node] = {start}
+    frontier: set[Node] = {start}
+    skip = (RDF.type, RDFS.subClassOf)
+    for _ in range(hops):
+        found: set[Node] = set()
+        for node in frontier:
+            found |= {o for p, o in graph.predicate_objects(node) if p not in skip and not isinstance(o, rdflib.Literal)}
+            found |= {s for s, p in graph.subject_predicates(node) if p not in skip}
+        frontier = found - near
+        near |= found
+    return near | {c for n in near for c in graph.objects(n, RDF.type)}
+
+
+def make_drawing(graph: rdflib.Graph, highlight: Iterable[Node] | None, collapse: bool,
+                 only: set[Node] | None = None) -> Drawing:
+    """Choose, classify and lay out the drawn nodes (among ``only``, if given: a layer's or a
+    task's part of the graph, :func:`layer_nodes`, :func:`task_nodes`; a rule input's blank node
+    goes with its rule).
 
     Left out: RDF/RDFS/OWL/XSD/SHACL vocabulary IRIs, the ontology header, SHACL shapes, property
     declarations that no domain triple uses as a value (``kgad:mass`` stays: rule inputs name it),
@@ -228,6 +271,8 @@ def make_drawing(graph: rdflib.Graph, highlight: Iterable[Node] | None, collapse
     for s, _, o in split.edges:
         if isinstance(o, BNode):
             parents[o].add(s)
+    if only is not None:
+        keep = {n for n in keep if n in only or (isinstance(n, BNode) and parents[n] & only)}
     changed = True
     while changed:  # blank nodes hanging only off left-out nodes go too
         changed = False

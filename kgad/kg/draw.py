@@ -52,6 +52,8 @@ def render_png(
     edge_labels: bool = False,
     collapse: bool = True,
     dpi: int = 150,
+    only: set[Node] | None = None,
+    max_pixels: int = 2000,
 ) -> Path:
     """Draw the graph as a PNG (matplotlib's Agg canvas; seeded spring layout, so deterministic).
 
@@ -60,7 +62,9 @@ def render_png(
     and, with ``collapse``, rule inputs are drawn as arcs rule -> quantity (see
     :func:`~kgad.kg.diagram.make_drawing`). Nodes in ``highlight`` (default:
     :func:`~kgad.kg.diagram.experience_nodes`; pass ``()`` for none) and their edges are drawn larger in :data:`HIGHLIGHT_COLOR`, with relation names on those edges (up to 40 of
-    them; on every edge with ``edge_labels``). Parent folders are created; returns the written path.
+    them; on every edge with ``edge_labels``). ``only``: draw that part of the graph (a layer's,
+    a task's). The PNG is at most ``max_pixels`` on its longer side. Parent folders are created;
+    returns the written path.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.collections import LineCollection, PolyCollection
@@ -69,7 +73,7 @@ def render_png(
 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    drawing = make_drawing(graph, highlight, collapse)
+    drawing = make_drawing(graph, highlight, collapse, only)
     split = drawing.split
     xs = [x for x, _ in drawing.pos.values()] or [0.0]
     ys = [y for _, y in drawing.pos.values()] or [0.0]
@@ -183,7 +187,9 @@ def render_png(
         )  # fmt: skip
     if handles:
         ax.legend(handles=handles, loc="lower right", fontsize=8, frameon=True, framealpha=0.85)
-    fig.savefig(out, dpi=dpi, format="png", metadata={"Software": None})
+    width, height = fig.get_size_inches()
+    scaled = min(float(dpi), max_pixels / max(width, height))  # at most max_pixels on its longer side
+    fig.savefig(out, dpi=scaled, format="png", metadata={"Software": None})
     return out
 
 
@@ -248,6 +254,7 @@ def render_html(
     *,
     edge_labels: bool = True,
     collapse: bool = True,
+    only: set[Node] | None = None,
 ) -> Path:
     """Write an interactive, fully offline HTML drawing (vis-network, inlined from pyvis's package files).
 
@@ -260,7 +267,7 @@ def render_html(
     """
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    drawing = make_drawing(graph, highlight, collapse)
+    drawing = make_drawing(graph, highlight, collapse, only)
     split = drawing.split
     index = {n: i for i, n in enumerate(drawing.nodes)}
     scale = 70.0 * math.sqrt(max(len(drawing.nodes), 1))

@@ -312,8 +312,31 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
           f"finished before, {status.count('FAILED') + status.count('KILLED')} failed){eta_text}",
           file=sys.stderr, flush=True)
     if final:
+        if status.count("FINISHED"):
+            log_figures(client, parent, uri, run.info.experiment_id)
         ok = status.count("FINISHED") + skipped >= total
         client.set_terminated(parent, "FINISHED" if ok else "FAILED")
+
+
+def log_figures(client: Any, parent: str, uri: str, experiment_id: str) -> None:
+    """The sweep's comparison on its parent run: the arms' final success and reward as bars
+    (95% CI over seeds), their learning curves where the cells drew them, and the table as text.
+    A figure that cannot be drawn is named on stderr; the sweep's end is not stopped by it."""
+    import tempfile
+
+    from kgad.reports import curves, figures, tables
+
+    experiment = client.get_experiment(experiment_id).name
+    with tempfile.TemporaryDirectory(prefix="kgad-sweep-") as tmp:
+        try:
+            table = tables.rows(uri, experiment, parent=parent)
+            client.log_text(parent, tables.markdown(table) + "\n", "comparison.md")
+            client.log_artifact(parent, str(figures.ablation_bars(table, Path(tmp) / "ablation.png", experiment)))
+            arms = curves.arms(uri, experiment, parent=parent)
+            if arms:
+                client.log_artifact(parent, str(curves.figure(arms, Path(tmp) / "learning_curves.png", experiment)))
+        except Exception as err:  # noqa: BLE001 - pictures are a courtesy at the sweep's end
+            print(f"sweep: its figures were not drawn ({type(err).__name__}: {err})", file=sys.stderr, flush=True)
 
 
 def count_skipped(sweep_dir: str | Path, uri: str, job: int) -> None:

@@ -79,15 +79,18 @@ def first_reaching(steps: tuple[int, ...], values: tuple[float, ...], level: flo
     return next((s for s, v in zip(steps, values, strict=True) if v >= level), None)
 
 
-def mean_ci(values: list[float]) -> tuple[float, float | None]:
-    """The mean and the half-width of its 95% confidence interval (Student's t; None for one value)."""
+def half_width(std: float, n: int) -> float | None:
+    """The half-width of the 95% confidence interval of a mean of ``n`` values whose sample
+    standard deviation is ``std`` (Student's t); None for fewer than two values."""
     from scipy import stats
 
-    mean = float(np.mean(values))
-    if len(values) < 2:
-        return mean, None
-    half = float(stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / math.sqrt(len(values)))
-    return mean, half
+    return None if n < 2 else float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n))
+
+
+def mean_ci(values: list[float]) -> tuple[float, float | None]:
+    """The mean and the half-width of its 95% confidence interval (Student's t; None for one value)."""
+    std = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+    return float(np.mean(values)), half_width(std, len(values))
 
 
 @dataclass
@@ -133,9 +136,10 @@ class Arm:
         return tuple(steps), tuple(map(float, success.mean(axis=0))), tuple(map(float, reward.mean(axis=0)))
 
 
-def arms(uri: str, experiment: str) -> list[Arm]:
-    """The experiment's arms (FINISHED cells with a learning curve), sorted by their tags."""
-    client, runs = cell_runs(uri, experiment, "kgad.reports.curves")
+def arms(uri: str, experiment: str, parent: str | None = None) -> list[Arm]:
+    """The experiment's arms (FINISHED cells with a learning curve; of the sweep run ``parent``'s
+    cells only, if given), sorted by their tags."""
+    client, runs = cell_runs(uri, experiment, "kgad.reports.curves", parent=parent)
     split = split_params(runs)  # as the tables split: replicates share every setting but the seed
     groups: dict[tuple[str, ...], list[Curve]] = {}
     for run in runs:
@@ -221,7 +225,7 @@ def knowledge_speedups(table: list[Arm]) -> list[dict[str, Any]]:
 
 def figure(table: list[Arm], path: Path, title: str) -> Path:
     """Each task's arms against attempts: success (top) and grasp reward (bottom), the seeds' mean
-    with the band between their lowest and highest."""
+    with its 95% confidence band (Student's t; none for one seed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -235,8 +239,11 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
             label = f"kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}{extra}, {len(arm.curves)} seed(s))"
             for row, attr in ((0, "success"), (1, "reward")):
                 steps, ys = arm.at_shared_steps(attr)
-                line, = axes[row][col].plot(steps, ys.mean(axis=0), marker="o", markersize=3, label=label)
-                axes[row][col].fill_between(steps, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
+                mean = ys.mean(axis=0)
+                line, = axes[row][col].plot(steps, mean, marker="o", markersize=3, label=label)
+                if len(ys) > 1:  # the seeds' 95% confidence band of the mean
+                    half = np.array([half_width(float(sd), len(ys)) for sd in ys.std(axis=0, ddof=1)])
+                    axes[row][col].fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
         axes[0][col].set_title(task)
         axes[0][col].set_ylabel("evaluation success")
         axes[0][col].set_ylim(-0.05, 1.05)

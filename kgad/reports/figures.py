@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -10,6 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from kgad.tracking.contract import RUN  # noqa: E402
+
+if TYPE_CHECKING:
+    from kgad.reports.tables import Row
 
 
 def reward_curve(curves: dict[str, list[tuple[int, float]]], path: Path, title: str) -> Path:
@@ -34,6 +38,42 @@ def reward_curve(curves: dict[str, list[tuple[int, float]]], path: Path, title: 
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def ablation_bars(table: list[Row], path: Path, title: str) -> Path:
+    """An experiment's arms side by side per task: the final evaluation's success (top) and grasp
+    reward (bottom), the seeds' mean with its 95% confidence interval (none for one seed); an arm
+    is a row of its table (the knowledge arm, and any setting that split it)."""
+    from kgad.reports.curves import half_width
+    from kgad.reports.tables import GROUP_TAGS, tag_text
+
+    done = [r for r in table if RUN.success_rate in r.mean]
+    tasks = sorted({r.group[RUN.task] for r in done})
+    widest = max((sum(r.group[RUN.task] == t for r in done) for t in tasks), default=1)  # arms in one task
+    fig, axes = plt.subplots(2, max(1, len(tasks)), figsize=(max(1, len(tasks)) * max(3.5, 0.9 * widest + 1.0), 6),
+                             squeeze=False)
+    for col, task in enumerate(tasks):
+        arms = [r for r in done if r.group[RUN.task] == task]
+        labels = [" ".join([r.group[RUN.kg_prior], *(f"{k.rsplit('.', 1)[-1]}={tag_text(v)}" for k, v in r.group.items()
+                                                      if k not in GROUP_TAGS)]) for r in arms]
+        for row, (metric, name, scale) in enumerate(((RUN.success_rate, "final success [%]", 100.0),
+                                                     (RUN.grasp_reward, "final grasp reward", 1.0))):
+            ax = axes[row][col]
+            means = [scale * r.mean.get(metric, float("nan")) for r in arms]
+            halves = [scale * (half_width(r.std.get(metric, 0.0), len(r.seeds)) or 0.0) for r in arms]
+            ax.bar(range(len(arms)), means, yerr=halves, capsize=4, color=[f"C{i}" for i in range(len(arms))])
+            ax.set_xticks(range(len(arms)), [f"{lab}\n({len(r.seeds)} seed(s))" for lab, r in zip(labels, arms,
+                                                                                                   strict=True)],
+                          fontsize=7, rotation=20)
+            ax.set_ylabel(name)
+            ax.grid(axis="y", alpha=0.3)
+        axes[0][col].set_title(task)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -96,10 +97,11 @@ def overrides(row: Row) -> str:
     return " ".join(f"{k}={fmt.get(row.group[k], row.group[k])}" for k in varied)
 
 
-def cell_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables") -> tuple[Any, list]:
+def cell_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables",
+              parent: str | None = None) -> tuple[Any, list]:
     """The MLflow client of ``uri`` and the experiment's cell runs (a sweep's parent run is no
-    cell); SystemExit, naming ``tool``, for a SQLite file that does not exist (none is created)
-    or an experiment the store lacks."""
+    cell), only the children of the sweep run ``parent`` if given; SystemExit, naming ``tool``,
+    for a SQLite file that does not exist (none is created) or an experiment the store lacks."""
     from mlflow.tracking import MlflowClient
 
     if uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
@@ -110,12 +112,13 @@ def cell_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables") -> t
     if found is None:
         raise SystemExit(f"{tool}: no experiment {experiment!r} in {uri}")
     return client, [r for r in client.search_runs([found.experiment_id], max_results=50_000)
-                    if RUN.sweep not in r.data.tags]
+                    if RUN.sweep not in r.data.tags and parent in (None, r.data.tags.get(RUN.parent))]
 
 
-def rows(uri: str, experiment: str) -> list[Row]:
-    """The experiment's rows, sorted by their group tags."""
-    _, found_runs = cell_runs(uri, experiment)
+def rows(uri: str, experiment: str, parent: str | None = None) -> list[Row]:
+    """The experiment's rows (of the sweep run ``parent``'s cells only, if given), sorted by their
+    group tags."""
+    _, found_runs = cell_runs(uri, experiment, parent=parent)
     split = split_params(found_runs)
     names = (*GROUP_TAGS, *split)
     groups: dict[tuple[str, ...], list] = {}
@@ -208,6 +211,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--tracking-uri", default=DEFAULT_URI)
     parser.add_argument("--experiment", default="learners_cube")
     parser.add_argument("--readme", type=Path)
+    parser.add_argument("--figure", type=Path, help="also draw the arms' final success and reward as bars (PNG); "
+                        "with --readme the table's section shows it")
     parser.add_argument("--missing-ok", action="store_true",
                         help="an experiment the store lacks leaves its table as it is (exit 0) instead of failing")
     parser.add_argument("--best", action="store_true",
@@ -231,6 +236,13 @@ def main(argv: list[str]) -> int:
         print(json.dumps({"experiment": args.experiment, "missing": True}))
         return 0
     text = markdown(table)
+    if args.figure:
+        from kgad.reports.figures import ablation_bars
+
+        ablation_bars(table, args.figure, args.experiment)
+        if args.readme:
+            link = os.path.relpath(args.figure, args.readme.parent)
+            text += f"\n\n![{args.experiment}: final success and grasp reward per arm, 95% CI over seeds]({link})"
     if args.readme:
         write_between(args.readme, *markers(args.experiment), text, "kgad.reports.tables")
     print(text)
