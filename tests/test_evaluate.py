@@ -72,3 +72,16 @@ def test_two_worker_processes_give_the_figures_of_one():
     assert two.workers == 2 and one.workers == 1
     assert two.metrics() == one.metrics()
     assert two.episode_rewards == one.episode_rewards and two.steps == one.steps
+
+
+def test_the_verdict_says_when_attempts_were_cut_off_before_a_grasp_could_finish():
+    from kgad.algos.evaluation import EvalResult
+    from kgad.pipeline.summary import verdict
+
+    cut = EvalResult(avg_reward=0.0, std_reward=0.0, success_rate=0.0, lift_rate=0.0, episode_rewards=[0.0],
+                     steps=80, grasps=2)  # 2 attempts, 40 steps each: both ran to the limit
+    assert "cut off at budget.max_episode_steps=40 control steps" in verdict(cut, False, skill=False, step_limit=40)
+    ended = EvalResult(avg_reward=0.0, std_reward=0.0, success_rate=0.0, lift_rate=0.0, episode_rewards=[0.0],
+                       steps=79, grasps=2)  # one attempt ended before the limit: the policy's failure
+    assert "cut off" not in verdict(ended, False, skill=False, step_limit=40)
+    assert "cut off" not in verdict(cut, False, skill=True, step_limit=40)  # a skill attempt runs its sequence

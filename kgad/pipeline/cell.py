@@ -181,7 +181,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
         torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
         run.log_file(run.artifact_dir / RUN.policy_file)
         run.log_policy_model(policy_module(trained.actor), OBS_DIM)
-        run.describe(verdict(result, cfg.kg_prior.action_prior, cfg.env.name == "skill"))
+        run.describe(verdict(result, cfg.kg_prior.action_prior, cfg.env.name == "skill", cfg.budget.max_episode_steps))
         wall = time.perf_counter() - start  # one duration: the summary's, time/cell_s and the run's in MLflow
         run.log_metrics({RUN.time_cell: wall, RUN.time_logging: run.logging_time, RUN.time_media: media_s},
                         step=trained.frames)

@@ -16,15 +16,21 @@ if TYPE_CHECKING:
 SUCCEEDS_AT = 0.8
 
 
-def verdict(ev: EvalResult, action_prior: bool, skill: bool = False) -> str:
-    """One line saying whether the trained policy does the task (success rate >= :data:`SUCCEEDS_AT`)."""
-    attempts = f"{round(ev.success_rate * ev.grasps * max(1, len(ev.episode_rewards)))} of " \
-               f"{ev.grasps * max(1, len(ev.episode_rewards))} evaluation attempts"
+def verdict(ev: EvalResult, action_prior: bool, skill: bool = False, step_limit: int | None = None) -> str:
+    """One line saying whether the trained policy does the task (success rate >= :data:`SUCCEEDS_AT`);
+    where every attempt ran to ``step_limit`` control steps (``env=control``), it says the attempts
+    were too short to finish a grasp, whatever the policy."""
+    n = ev.grasps * max(1, len(ev.episode_rewards))
+    attempts = f"{round(ev.success_rate * n)} of {n} evaluation attempts"
     prior = "the grasp strategy's choices" if skill else "base controller"
     who = f"the trained policy ({prior} + learned correction)" if action_prior else "the trained policy"
     if ev.success_rate >= SUCCEEDS_AT:
         return f"result: {who} SUCCEEDS: grasp, lift, move and place in {attempts}"
-    return f"result: {who} does NOT do the task: it succeeds in {attempts} (below {SUCCEEDS_AT:.0%})"
+    text = f"result: {who} does NOT do the task: it succeeds in {attempts} (below {SUCCEEDS_AT:.0%})"
+    if not skill and step_limit is not None and ev.steps >= n * step_limit:
+        text += (f"; every attempt was cut off at budget.max_episode_steps={step_limit} control steps, too few "
+                 f"for a grasp to finish (budget=smoke proves the loop, not the task)")
+    return text
 
 
 def ui_command(uri: str) -> str:
@@ -74,7 +80,7 @@ def print_summary(cfg: Config, out: CellOutcome) -> None:
         f"process(es), simulation {ev.physics_time:.1f} s summed over them)"
         f"{'' if out.base is None else f', the prior alone {out.base.wall_time:.1f} s'}, logging "
         f"{out.logging_time:.1f} s, figure and GIF {out.media_time:.1f} s, the rest {rest:.1f} s (envs, set-up)",
-        verdict(ev, cfg.kg_prior.action_prior, skill),
+        verdict(ev, cfg.kg_prior.action_prior, skill, cfg.budget.max_episode_steps),
         f"MLflow run {out.run_id} in {cfg.tracking.uri} (experiment '{cfg.tracking.experiment}'); "
         f"open the UI with: {ui_command(cfg.tracking.uri)}",
     ]
