@@ -98,6 +98,26 @@ def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: 
     return path
 
 
+def log_policy(run: store.CellRun, actor: Any) -> str:
+    """The trained policy's deterministic action (:func:`policy_module`) as the run's MLflow
+    logged model, with its signature (observation float32 (-1, 15) -> action); returns its id."""
+    import mlflow.pytorch
+    from mlflow.models import infer_signature
+
+    module = policy_module(actor)
+    example = np.zeros((1, OBS_DIM), dtype=np.float32)
+    with torch.no_grad():
+        action = module(torch.as_tensor(example)).numpy()
+    local = run.artifact_dir / RUN.policy_model_name
+    # pickled (not a traced pt2 graph, fixed to the example's batch shape): loading needs kgad
+    # installed; requirements named, not inferred (inference imports every package: seconds)
+    tic = time.perf_counter()
+    mlflow.pytorch.save_model(module, str(local), signature=infer_signature(example, action), input_example=example,
+                              serialization_format="pickle", pip_requirements=[f"torch=={torch.__version__}", "kgad"])
+    run.logging_time += time.perf_counter() - tic  # writing the model is logging too
+    return run.log_model_folder(local)
+
+
 def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: float | None = None) -> CellOutcome:
     """Run one cell end to end inside one MLflow run (FAILED, with the error, if anything raises;
     KILLED by SIGTERM or SIGINT), its training curves streamed to the run batch by batch.
@@ -180,7 +200,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
         media_s = time.perf_counter() - tic - (run.logging_time - logged)
         torch.save(trained.actor.state_dict(), run.artifact_dir / RUN.policy_file)
         run.log_file(run.artifact_dir / RUN.policy_file)
-        run.log_policy_model(policy_module(trained.actor), OBS_DIM)
+        log_policy(run, trained.actor)
         run.describe(verdict(result, cfg.kg_prior.action_prior, cfg.env.name == "skill", cfg.budget.max_episode_steps))
         wall = time.perf_counter() - start  # one duration: the summary's, time/cell_s and the run's in MLflow
         run.log_metrics({RUN.time_cell: wall, RUN.time_logging: run.logging_time, RUN.time_media: media_s},

@@ -102,28 +102,13 @@ class CellRun:
         """The run's description in the MLflow UI (MLflow's tag ``mlflow.note.content``)."""
         self.set_tags({"mlflow.note.content": text})
 
-    def log_policy_model(self, module: Any, obs_dim: int, name: str = RUN.policy_model_name) -> str:
-        """Log ``module`` (``observation -> action``) as an MLflow logged model of this run, with
-        its signature, so ``mlflow.pytorch.load_model`` and ``mlflow.pyfunc.load_model`` of
-        ``models:/<id>`` work and the UI lists it under the run; its id becomes the tag
-        :attr:`RUN.policy_model`. Returns the id."""
-        import mlflow.pytorch
-        import numpy as np
-        import torch
-        from mlflow.models import infer_signature
-
+    def log_model_folder(self, local: Path, name: str = RUN.policy_model_name, model_type: str = "policy") -> str:
+        """Log a saved MLflow model folder (``mlflow.<flavor>.save_model``) as a logged model of
+        this run, so ``models:/<id>`` loads it and the UI lists it under the run; its id becomes
+        the tag :attr:`RUN.policy_model`. Returns the id."""
         tic = time.perf_counter()
-        example = np.zeros((1, obs_dim), dtype=np.float32)
-        with torch.no_grad():
-            action = module(torch.as_tensor(example)).numpy()
         model = self.client.create_logged_model(self.experiment_id, name=name, source_run_id=self.run_id,
-                                                model_type="policy")
-        local = self._artifact_dir / name
-        # pickled (not a traced pt2 graph, fixed to the example's batch shape): loading needs kgad
-        # installed; requirements named, not inferred (inference imports every package: seconds)
-        mlflow.pytorch.save_model(module, str(local), signature=infer_signature(example, action),
-                                  input_example=example, serialization_format="pickle",
-                                  pip_requirements=[f"torch=={torch.__version__}", "kgad"])
+                                                model_type=model_type)
         self.client.log_model_artifacts(model.model_id, str(local))
         self.client.finalize_logged_model(model.model_id, "READY")
         self.client.set_tag(self.run_id, RUN.policy_model, model.model_id)
