@@ -292,7 +292,7 @@ def progress_bar(label: str | None, total: int, unit: str = "attempt") -> Any:
     """A tqdm bar on stderr (rate and ETA) labelled ``label``; silent where ``label`` is None."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=label, unit=unit, file=sys.stderr, disable=label is None, dynamic_ncols=True,
+    return tqdm(total=total, desc=label, unit=unit, file=sys.stderr, disable=label is None, dynamic_ncols=True, mininterval=1.0,
                 leave=False)
 
 

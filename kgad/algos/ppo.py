@@ -91,7 +91,7 @@ def training_bar(label: str, total_frames: int, progress: bool) -> Any:
     from tqdm import tqdm
 
     return tqdm(total=total_frames, desc=f"train {label}", unit="step", file=sys.stderr, disable=not progress,
-                dynamic_ncols=True, leave=True)
+                dynamic_ncols=True, mininterval=1.0, leave=True)
 
 
 def training_env(make_env: Callable[[], gym.Env], seed: int) -> tuple[TorchRLEnv, EnvBase]:

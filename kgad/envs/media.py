@@ -163,7 +163,7 @@ def record_gif(
     from tqdm import tqdm
 
     with tqdm(total=int(limit), desc=f"record {Path(path).name}", unit="step", file=sys.stderr,
-              disable=not progress, leave=False, dynamic_ncols=True) as bar:
+              disable=not progress, leave=False, dynamic_ncols=True, mininterval=1.0) as bar:
         for steps in range(1, int(limit) + 1):
             obs, _, terminated, truncated, info = env.step(policy(obs))
             bar.update(1)
