@@ -80,3 +80,9 @@ def test_a_run_without_a_policy_model_is_refused_naming_why(logged):
     proc = subprocess.run([sys.executable, "-m", "kgad.replay", "no-such-run", "--tracking-uri", uri],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "no run 'no-such-run'" in proc.stderr, proc.stderr[-2000:]
+
+
+def test_the_run_lists_its_policy_among_its_logged_models(logged):
+    uri, run = logged
+    outputs = MlflowClient(uri).get_run(run.info.run_id).outputs
+    assert [m.model_id for m in outputs.model_outputs] == [run.data.tags[RUN.policy_model]]

@@ -111,6 +111,9 @@ class CellRun:
                                                 model_type=model_type)
         self.client.log_model_artifacts(model.model_id, str(local))
         self.client.finalize_logged_model(model.model_id, "READY")
+        from mlflow.entities import LoggedModelOutput
+
+        self.client.log_outputs(self.run_id, [LoggedModelOutput(model.model_id, step=0)])  # the run page lists it
         self.client.set_tag(self.run_id, RUN.policy_model, model.model_id)
         self.logging_time += time.perf_counter() - tic
         return str(model.model_id)
