@@ -253,12 +253,9 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
             axes[row][col].set_xlim(left=0)
             axes[row][col].grid(alpha=0.3)
         axes[0][col].legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    from kgad.reports.figures import save
+
+    return save(fig, path, title)
 
 
 def main(argv: list[str]) -> int:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -71,6 +71,11 @@ def ablation_bars(table: list[Row], path: Path, title: str) -> Path:
             ax.set_ylabel(name)
             ax.grid(axis="y", alpha=0.3)
         axes[0][col].set_title(task)
+    return save(fig, path, title)
+
+
+def save(fig: Any, path: Path, title: str) -> Path:
+    """Title, lay out and write a figure as PNG (its folder made), then free it."""
     fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
