@@ -36,10 +36,11 @@ def load_config(client: Any, run_id: str, overrides: list[str]) -> Config:
     from omegaconf.errors import OmegaConfBaseException
 
     from kgad.pipeline.config import ConfigError, check, compose_dict, typed
+    from kgad.tracking.contract import RUN
 
     with tempfile.TemporaryDirectory(prefix="kgad-replay-") as tmp:
         try:
-            logged = OmegaConf.load(client.download_artifacts(run_id, "config.yaml", tmp))
+            logged = OmegaConf.load(client.download_artifacts(run_id, RUN.config_file, tmp))
         except Exception as err:  # noqa: BLE001 - MLflow raises several kinds for a missing artifact
             raise ReplayError(f"run {run_id} has no readable config.yaml ({err})") from None
     # the schema of the run's own groups (a learner's hyperparameters differ by family), then its values
@@ -66,29 +67,45 @@ def load_policy(client: Any, run: Any) -> Any:
         raise ReplayError(f"run {run.info.run_id} has no logged policy model (tag {RUN.policy_model}): it was "
                           f"logged before cells logged their policies as MLflow models, or it was imported from "
                           f"an archive, which carries no policies")
-    return NetAction(mlflow.pytorch.load_model(f"models:/{model_id}"))
+    from mlflow.exceptions import MlflowException
+
+    try:
+        return NetAction(mlflow.pytorch.load_model(f"models:/{model_id}"))
+    except (MlflowException, OSError) as err:
+        raise ReplayError(f"run {run.info.run_id}'s policy model {model_id} cannot be loaded: {err}") from None
 
 
 def replay(run_id: str, overrides: list[str], uri: str = DEFAULT_URI, attempts: int | None = None,
            gif: Path | None = None) -> dict[str, Any]:
     """Evaluate the run's policy (see the module's text); returns its metrics and design."""
     import mlflow
-    from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
+
+    from kgad.tracking.uri import check_tracking_uri
+
+    check_tracking_uri(uri)
+    previous = mlflow.get_tracking_uri()
+    mlflow.set_tracking_uri(uri)  # models:/ URIs resolve against the current store
+    try:
+        return _replay(MlflowClient(uri), run_id, overrides, attempts, gif)
+    finally:
+        mlflow.set_tracking_uri(previous)
+
+
+def _replay(client: Any, run_id: str, overrides: list[str], attempts: int | None, gif: Path | None) -> dict[str, Any]:
+    """:func:`replay` once the store is the current one."""
+    from mlflow.exceptions import MlflowException
 
     from kgad.algos import evaluate
     from kgad.pipeline.cell import record_grasp
     from kgad.pipeline.envs import CellEnvs
     from kgad.pipeline.resolve import resolve_cell
-    from kgad.tracking.uri import check_tracking_uri
+    from kgad.tracking.contract import RUN
 
-    check_tracking_uri(uri)
-    mlflow.set_tracking_uri(uri)
-    client = MlflowClient(uri)
     try:
         run = client.get_run(run_id)
     except MlflowException:
-        raise ReplayError(f"no run {run_id!r} in {uri}") from None
+        raise ReplayError(f"no run {run_id!r} in {client.tracking_uri}") from None
     cfg = load_config(client, run_id, overrides)
     policy = load_policy(client, run)
     res = resolve_cell(cfg)
@@ -98,8 +115,6 @@ def replay(run_id: str, overrides: list[str], uri: str = DEFAULT_URI, attempts: 
           file=sys.stderr, flush=True)
     result = evaluate(envs.make_eval, policy, episodes=episodes, grasps=grasps, seed=cfg.seed,
                       workers=cfg.budget.eval_workers)
-    from kgad.tracking.contract import RUN
-
     report: dict[str, Any] = {"run_id": run_id, "attempts": episodes * grasps, **result.metrics(RUN.eval_prefix),
                               "design": res.design.as_dict(), "sources": dict(res.sources)}
     if gif is not None:

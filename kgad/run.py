@@ -97,10 +97,17 @@ def check_command_line(argv: list[str]) -> None:
     flags (``--help``, ``--cfg``, ...) pass through."""
     if any(a.startswith("-") for a in argv):
         return
+    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
     from kgad.pipeline.config import compose_dict, composition_error
+
+    try:  # a sweep without -m (an experiment file sets hydra.mode: MULTIRUN): its parent checks its cells
+        if any(o.is_sweep_override() for o in OverridesParser.create().parse_overrides(argv)):
+            return
+    except HydraException:
+        pass  # not even an override: composing below names the problem
 
     try:
         compose_dict(*argv, return_hydra_config=True)

@@ -22,7 +22,7 @@ ENTRY_POINTS = [
 def test_every_entry_point_answers_help(module):
     proc = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "Traceback" not in proc.stderr and module.split(".")[-1] in proc.stdout.lower(), proc.stdout[:500]
+    assert "Traceback" not in proc.stderr and f"python -m {module} " in proc.stdout, proc.stdout[:500]  # its usage
 
 
 def test_the_cells_help_lists_every_config_group_and_hides_the_schemas():

@@ -132,3 +132,11 @@ def test_the_task_view_is_fixed_on_area_and_place_target_which_is_marked_then_re
         assert env.unwrapped.sim.bodies == bodies  # the marker is gone: pictures change no physics
     finally:
         env.close()
+
+
+def test_the_follow_camera_keeps_its_own_close_up_unless_sim_camera_sets_a_value():
+    from kgad.pipeline.cell import gif_view
+    from kgad.pipeline.config import CameraConfig
+
+    assert gif_view(CameraConfig(follow=True)) == {"follow": True, "camera": {}}  # DEFAULT_VIEW then applies
+    assert gif_view(CameraConfig(yaw=30.0)) == {"follow": False, "camera": {"yaw": 30.0}}

@@ -22,6 +22,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -288,12 +289,13 @@ def _run_attempts_one_thread(
         return run_attempts(make_env, act, seeds, on_attempt=ticks.put if ticks is not None else None)
 
 
-def progress_bar(label: str | None, total: int, unit: str = "attempt") -> Any:
-    """A tqdm bar on stderr (rate and ETA) labelled ``label``; silent where ``label`` is None."""
+def progress_bar(label: str | None, total: int, unit: str = "attempt", leave: bool = False) -> Any:
+    """A tqdm bar on stderr (rate and ETA, redrawn at most once a second) labelled ``label``;
+    silent where ``label`` is None."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=label, unit=unit, file=sys.stderr, disable=label is None, dynamic_ncols=True, mininterval=1.0,
-                leave=False)
+    return tqdm(total=total, desc=label, unit=unit, file=sys.stderr, disable=label is None, dynamic_ncols=True,
+                mininterval=1.0, leave=leave)
 
 
 def evaluate(
@@ -323,24 +325,24 @@ def evaluate(
         workers > 1 and not callable(reset) and isinstance(act, FAST_POLICIES)
         and len(seeds) >= workers * min_grasps_per_worker
     )
-    bar = progress_bar(progress, len(seeds))
-    if parallel:
-        blocks = [list(b) for b in np.array_split(seeds, workers)]
-        context = multiprocessing.get_context("spawn")  # no forked pybullet or torch state
-        with ProcessPoolExecutor(workers, mp_context=context) as pool, context.Manager() as manager:
-            ticks = manager.Queue() if progress is not None else None
+    with progress_bar(progress, len(seeds)) as bar, ExitStack() as stack:
+        if parallel:
+            blocks = [list(b) for b in np.array_split(seeds, workers)]
+            context = multiprocessing.get_context("spawn")  # no forked pybullet or torch state
+            # the progress queue's manager outlives the pool; none is started when nothing is shown
+            ticks = stack.enter_context(context.Manager()).Queue() if progress is not None else None
+            pool = stack.enter_context(ProcessPoolExecutor(workers, mp_context=context))
             futures = [pool.submit(_run_attempts_one_thread, make_env, act, block, ticks) for block in blocks]
             while wait(futures, timeout=0.5).not_done or (ticks is not None and not ticks.empty()):
                 while ticks is not None and not ticks.empty():
                     bar.update(ticks.get())
             results = [f.result() for f in futures]  # in block order: the attempts' order
-        attempts = [a for part, _ in results for a in part]
-        physics = sum(p for _, p in results)
-    else:
-        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), torch_threads(1):
-            attempts, physics = run_attempts(make_env, act, seeds, reset if callable(reset) else None,
-                                             on_attempt=bar.update)
-    bar.close()
+            attempts = [a for part, _ in results for a in part]
+            physics = sum(p for _, p in results)
+        else:
+            with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), torch_threads(1):
+                attempts, physics = run_attempts(make_env, act, seeds, reset if callable(reset) else None,
+                                                 on_attempt=bar.update)
     return summarise(attempts, episodes, grasps, wall_time=time.perf_counter() - start, physics_time=physics,
                      workers=workers if parallel else 1)
 

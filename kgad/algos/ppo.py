@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -86,12 +85,12 @@ class TrainResult:
 
 
 def training_bar(label: str, total_frames: int, progress: bool) -> Any:
-    """The training's tqdm bar on stderr: steps (grasp attempts with env=skill) collected, their
-    rate and the ETA, the last episode return; silent unless ``progress``."""
-    from tqdm import tqdm
+    """The training's progress bar (:func:`kgad.algos.evaluation.progress_bar`): steps (grasp
+    attempts with env=skill) collected, their rate and the ETA, the last episode return; silent
+    unless ``progress``."""
+    from kgad.algos.evaluation import progress_bar
 
-    return tqdm(total=total_frames, desc=f"train {label}", unit="step", file=sys.stderr, disable=not progress,
-                dynamic_ncols=True, mininterval=1.0, leave=True)
+    return progress_bar(f"train {label}" if progress else None, total_frames, unit="step", leave=True)
 
 
 def training_env(make_env: Callable[[], gym.Env], seed: int) -> tuple[TorchRLEnv, EnvBase]:

@@ -157,23 +157,25 @@ def record_gif(
         target = base.task.place_target
         sim.remove(PLACE_MARKER)
         sim.add_marker(PLACE_MARKER, (float(target[0]), float(target[1]), TABLE_TOP + 0.0006))
-    frames = [frame(0, info)]
     limit = max_steps if max_steps is not None else getattr(base, "max_episode_steps", 200)
     steps = 0
     from tqdm import tqdm
 
-    with tqdm(total=int(limit), desc=f"record {Path(path).name}", unit="step", file=sys.stderr,
-              disable=not progress, leave=False, dynamic_ncols=True, mininterval=1.0) as bar:
-        for steps in range(1, int(limit) + 1):
-            obs, _, terminated, truncated, info = env.step(policy(obs))
-            bar.update(1)
-            if steps % max(int(every), 1) == 0 or terminated or truncated:
-                frames.append(frame(steps, info))
-            if terminated or truncated:
-                break
+    try:
+        frames = [frame(0, info)]
+        with tqdm(total=int(limit), desc=f"record {Path(path).name}", unit="step", file=sys.stderr,
+                  disable=not progress, leave=False, dynamic_ncols=True, mininterval=1.0) as bar:
+            for steps in range(1, int(limit) + 1):
+                obs, _, terminated, truncated, info = env.step(policy(obs))
+                bar.update(1)
+                if steps % max(int(every), 1) == 0 or terminated or truncated:
+                    frames.append(frame(steps, info))
+                if terminated or truncated:
+                    break
+    finally:
+        sim.remove(PLACE_MARKER)  # pictures only: the scene is as it was, whatever happened
     fps = float(base.metadata.get("render_fps", 20)) / max(int(every), 1)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    sim.remove(PLACE_MARKER)  # pictures only: the scene is as it was
     iio.imwrite(path, np.stack(frames), extension=".gif", duration=int(round(1000.0 / fps)), loop=0)
     return {**info, "frames": len(frames), "steps": steps}

@@ -231,9 +231,11 @@ def parser() -> argparse.ArgumentParser:
                    help="use only experience whose runs trained at least this many frames (default 0)")
     command("query", cmd_query, "a SPARQL SELECT or ASK").add_argument("sparql")
     command("validate", cmd_validate, "SHACL validation")
+    from kgad.kg.diagram import LAYERS
+
     p = command("show", cmd_show, "draw the graph (PNG of at most 2000 px + HTML)")
     p.add_argument("--out", default="outputs/kg")
-    p.add_argument("--layer", action="append", default=[], choices=("category", "capability", "implementation"),
+    p.add_argument("--layer", action="append", default=[], choices=tuple(LAYERS),
                    help="draw only this layer's nodes (repeat for several)")
     p.add_argument("--task", default=None, help="draw only what the graph says about this task's object (e.g. egg)")
     p = command("export", cmd_export, "export for Neo4j")

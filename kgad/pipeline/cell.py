@@ -75,6 +75,13 @@ def curve_evaluator(cfg: Config, make_eval_env: Callable[[], gym.Env]) -> Callab
 CURVE_SEED_OFFSET = 500_000
 
 
+def gif_view(camera: Any) -> dict[str, Any]:
+    """record_gif's keywords for ``sim.camera``: follow or not, and only the values it sets (a
+    null one stays the view's own)."""
+    return {"follow": bool(camera.follow),
+            "camera": {k: v for k in ("distance", "yaw", "pitch") if (v := getattr(camera, k)) is not None}}
+
+
 def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: int, progress: bool = False,
                  camera: Any = None) -> Path:
     """One evaluation grasp of the trained policy, rendered to a GIF (a skill's attempt drawn
@@ -84,8 +91,7 @@ def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: 
     from kgad.envs.skill import GraspSkill
 
     env, policy, first = make_env(), numpy_policy(actor), seed + EVAL_SEED_OFFSET
-    view = {} if camera is None else {"follow": camera.follow, "camera": {
-        "distance": camera.distance, "yaw": camera.yaw, "pitch": camera.pitch}}
+    view = {} if camera is None else gif_view(camera)
     try:
         if isinstance(env, GraspSkill):
             obs, _ = env.reset(seed=first)
@@ -98,13 +104,20 @@ def record_grasp(make_env: Callable[[], gym.Env], actor: Any, path: Path, seed: 
     return path
 
 
-def log_policy(run: store.CellRun, actor: Any) -> str:
+def log_policy(run: store.CellRun, actor: Any) -> str | None:
     """The trained policy's deterministic action (:func:`policy_module`) as the run's MLflow
-    logged model, with its signature (observation float32 (-1, 15) -> action); returns its id."""
+    logged model, with its signature (observation float32 (-1, 15) -> action); returns its id, or
+    None (named on stderr) for a policy with no plain module: its state dict is logged anyway."""
+    import sys
+
     import mlflow.pytorch
     from mlflow.models import infer_signature
 
-    module = policy_module(actor)
+    try:
+        module = policy_module(actor)
+    except TypeError as err:
+        print(f"kgad: the policy is not logged as an MLflow model: {err}", file=sys.stderr)
+        return None
     example = np.zeros((1, OBS_DIM), dtype=np.float32)
     with torch.no_grad():
         action = module(torch.as_tensor(example)).numpy()
@@ -154,6 +167,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
                 curve_points(result)
             stream(result)
 
+        logged_before = run.logging_time
         trained = train(
             envs.make_train,
             cfg.algo,
@@ -165,6 +179,7 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
             on_batch=on_batch,
         )
         stream.flush(trained.curves)
+        streamed = run.logging_time - logged_before  # the curves, streamed inside the training's time
 
         # the evaluation protocol: the same attempts for the policy and, under action_prior, for
         # the base controller alone (what the learner adds to the knowledge)
@@ -203,9 +218,9 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
         log_policy(run, trained.actor)
         run.describe(verdict(result, cfg.kg_prior.action_prior, cfg.env.name == "skill", cfg.budget.max_episode_steps))
         wall = time.perf_counter() - start  # one duration: the summary's, time/cell_s and the run's in MLflow
-        run.log_metrics({RUN.time_cell: wall, RUN.time_logging: run.logging_time, RUN.time_media: media_s},
+        logging_s = run.logging_time - streamed  # the rest of the logging, outside the training
+        run.log_metrics({RUN.time_cell: wall, RUN.time_logging: logging_s, RUN.time_media: media_s},
                         step=trained.frames)
-        outcome = CellOutcome(res, trained, result, run.run_id, wall, run.logging_time, base, graph_s, startup_s,
-                              media_s)
+        outcome = CellOutcome(res, trained, result, run.run_id, wall, logging_s, base, graph_s, startup_s, media_s)
     print_summary(cfg, outcome)
     return outcome

@@ -168,14 +168,15 @@ class EnvConfig:
 
 @dataclass
 class CameraConfig:
-    """The grasp GIF's camera (keywords of kgad.sim.client.Sim.render)."""
+    """The grasp GIF's camera (keywords of kgad.sim.client.Sim.render); a value left null is the
+    view's own (kgad.envs.media.TASK_VIEW for the fixed view, DEFAULT_VIEW for follow)."""
 
     #: false: a fixed side view of the whole task (the object's area, the lift and carry, the place
     #: target, marked); true: a close-up that follows the fingers and the object.
     follow: bool = False
-    distance: float = 0.34  #: from the camera to its target [m].
-    yaw: float = 0.0  #: about the vertical [deg]; 0 looks across the carry direction (+x).
-    pitch: float = -10.0  #: [deg], negative looks down.
+    distance: float | None = None  #: from the camera to its target [m].
+    yaw: float | None = None  #: about the vertical [deg]; 0 looks across the carry direction (+x).
+    pitch: float | None = None  #: [deg], negative looks down.
 
 
 @dataclass

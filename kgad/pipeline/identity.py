@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from kgad.kg.graph import graph_digest
 from kgad.pipeline.config import MECHANISMS, Config, as_container
 from kgad.tracking import store
-from kgad.tracking.contract import RESULT_INDEPENDENT, RUN
+from kgad.tracking.contract import RESULT_INDEPENDENT, RUN, result_independent
 
 if TYPE_CHECKING:
     from mlflow.entities import Run
@@ -59,8 +59,7 @@ def result_params(cfg: Config) -> dict[str, str]:
     (``algo.lr``), without :data:`RESULT_INDEPENDENT` (where it logs, quiet, resume, ...)."""
     from kgad.tracking.store import flatten
 
-    return {k: v for k, v in flatten(as_container(cfg)).items()
-            if not any(k == key or k.startswith(key + ".") for key in RESULT_INDEPENDENT)}
+    return {k: v for k, v in flatten(as_container(cfg)).items() if not result_independent(k)}
 
 
 def cell_identity(cfg: Config) -> dict[str, str]:

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from kgad.reports.readme import markers, write_between
-from kgad.reports.tables import GROUP_TAGS, cell_runs, split_params, tag_text
+from kgad.reports.tables import GROUP_TAGS, cell_runs, setting_text, split_params, tag_text
 from kgad.tracking.contract import RUN
 from kgad.tracking.uri import DEFAULT_URI
 
@@ -107,7 +107,7 @@ class Arm:
 
     @property
     def name(self) -> str:
-        extra = "".join(f" {k.rsplit('.', 1)[-1]}={tag_text(v)}" for k, v in self.settings.items())
+        extra = "".join(f" {setting_text(k, v)}" for k, v in self.settings.items())
         return f"{self.group[RUN.task]} kg_prior={self.group[RUN.kg_prior]}{extra}"
 
     def stats(self) -> dict[str, tuple[float, float | None]]:
@@ -235,7 +235,7 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
     fig, axes = plt.subplots(2, max(1, len(tasks)), figsize=(4.2 * max(1, len(tasks)), 6), squeeze=False)
     for col, task in enumerate(tasks):
         for arm in (a for a in table if a.group[RUN.task] == task):
-            extra = "".join(f", {k.rsplit('.', 1)[-1]}={tag_text(v)}" for k, v in arm.settings.items())
+            extra = "".join(f", {setting_text(k, v)}" for k, v in arm.settings.items())
             label = f"kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}{extra}, {len(arm.curves)} seed(s))"
             for row, attr in ((0, "success"), (1, "reward")):
                 steps, ys = arm.at_shared_steps(attr)

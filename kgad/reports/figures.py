@@ -36,11 +36,7 @@ def reward_curve(curves: dict[str, list[tuple[int, float]]], path: Path, title: 
         ax.set_xlabel("frames")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save(fig, path, title)
 
 
 def ablation_bars(table: list[Row], path: Path, title: str) -> Path:
@@ -48,7 +44,7 @@ def ablation_bars(table: list[Row], path: Path, title: str) -> Path:
     reward (bottom), the seeds' mean with its 95% confidence interval (none for one seed); an arm
     is a row of its table (the knowledge arm, and any setting that split it)."""
     from kgad.reports.curves import half_width
-    from kgad.reports.tables import GROUP_TAGS, tag_text
+    from kgad.reports.tables import setting_text
 
     done = [r for r in table if RUN.success_rate in r.mean]
     tasks = sorted({r.group[RUN.task] for r in done})
@@ -57,8 +53,9 @@ def ablation_bars(table: list[Row], path: Path, title: str) -> Path:
                              squeeze=False)
     for col, task in enumerate(tasks):
         arms = [r for r in done if r.group[RUN.task] == task]
-        labels = [" ".join([r.group[RUN.kg_prior], *(f"{k.rsplit('.', 1)[-1]}={tag_text(v)}" for k, v in r.group.items()
-                                                      if k not in GROUP_TAGS)]) for r in arms]
+        # what tells the task's arms apart: each tag or setting that varies among them (kg_prior if none)
+        varying = [k for k in arms[0].group if k != RUN.task and len({r.group[k] for r in arms}) > 1] or [RUN.kg_prior]
+        labels = [" ".join(setting_text(k, r.group[k]) for k in varying) for r in arms]
         for row, (metric, name, scale) in enumerate(((RUN.success_rate, "final success [%]", 100.0),
                                                      (RUN.grasp_reward, "final grasp reward", 1.0))):
             ax = axes[row][col]

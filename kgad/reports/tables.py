@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from kgad.reports.readme import markers, write_between
-from kgad.tracking.contract import RESULT_INDEPENDENT, RUN
+from kgad.tracking.contract import RUN, result_independent
 from kgad.tracking.uri import DEFAULT_URI
 
 #: The tags that make a row: cells that differ only in their seed are replicates.
@@ -153,13 +153,10 @@ def _metric(metrics: dict[str, float], name: str) -> float | None:
     return metrics.get(name)
 
 
-#: Parameters that never split a group: the seed makes replicates, and what does not change a
-#: cell's result (kgad.pipeline.config.RESULT_INDEPENDENT, a key or any key below it).
-REPLICATE_PARAMS: tuple[str, ...] = ("seed", *RESULT_INDEPENDENT)  # the config key (a param), not the tag
-
-
 def _replicate(name: str) -> bool:
-    return any(name == key or name.startswith(key + ".") for key in REPLICATE_PARAMS)
+    """A parameter that never splits a group: the seed makes replicates, and what does not change a
+    cell's result (kgad.tracking.contract.RESULT_INDEPENDENT, a key or any key below it)."""
+    return name == "seed" or result_independent(name)
 
 
 def split_params(runs: list) -> list[str]:
@@ -176,6 +173,11 @@ def split_params(runs: list) -> list[str]:
             if not _replicate(name) and len({r.data.params.get(name, "") for r in group}) > 1:
                 split.add(name)
     return sorted(split)
+
+
+def setting_text(key: str, value: str) -> str:
+    """A setting as a label: its last name and value (``normalize_advantage=False``)."""
+    return f"{key.rsplit('.', 1)[-1]}={tag_text(value)}"
 
 
 def tag_text(text: str) -> str:

@@ -56,7 +56,7 @@ class RunContract:
     time_cell: str = "time/cell_s"
     time_startup: str = "time/startup_s"  #: the process's imports and config before the run opened [s]
     time_graph: str = "time/graph_s"  #: resolving the design from the graph (loading, SHACL, rules) [s]
-    time_logging: str = "time/logging_s"  #: MLflow calls (params, metrics, artifacts, the model) [s]
+    time_logging: str = "time/logging_s"  #: MLflow calls outside the training (params, metrics, artifacts, the model) [s]
     time_media: str = "time/media_s"  #: drawing the reward curve and recording the grasp GIF [s]
     time_train: str = "time/train_s"  #: training, collection and learning together [s]
     time_collect: str = "time/collect_s"  #: collecting frames [s]
@@ -109,3 +109,8 @@ RUN = RunContract()
 #: (:mod:`kgad.reports.tables`): where it is logged, whether it prints progress or skips a
 #: finished twin, the evaluation's processes (the same figures with any number), whether a GIF is recorded.
 RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif", "sim.camera")
+
+
+def result_independent(key: str) -> bool:
+    """Whether the config key ``key`` (dotted) is, or lies below, one of :data:`RESULT_INDEPENDENT`."""
+    return any(key == k or key.startswith(k + ".") for k in RESULT_INDEPENDENT)

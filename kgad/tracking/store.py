@@ -109,7 +109,11 @@ class CellRun:
         tic = time.perf_counter()
         model = self.client.create_logged_model(self.experiment_id, name=name, source_run_id=self.run_id,
                                                 model_type=model_type)
-        self.client.log_model_artifacts(model.model_id, str(local))
+        try:
+            self.client.log_model_artifacts(model.model_id, str(local))
+        except BaseException:
+            self.client.finalize_logged_model(model.model_id, "FAILED")  # not left PENDING
+            raise
         self.client.finalize_logged_model(model.model_id, "READY")
         from mlflow.entities import LoggedModelOutput
 
@@ -257,10 +261,11 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
     # fluent mlflow.start_run would set them
     run = client.create_run(exp_id, run_name=run_name, start_time=start_time, tags=resolve_tags())
     cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id)
-    monitor = system_metrics(run.info.run_id, uri)
+    monitor = None
     status = "FAILED"
     with signals_interrupt() as hold:
         try:
+            monitor = system_metrics(run.info.run_id, uri)
             yield cell
             status = "FINISHED"
         except KeyboardInterrupt as err:
