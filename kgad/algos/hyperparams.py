@@ -30,7 +30,7 @@ class PPOConfig:
     #: ``average_gae``; common PPO practice, not the paper's). Off by default: where nearly every
     #: attempt succeeds it blows the cost terms' small spread up to unit scale, and the cube's
     #: `kg_prior=off` arm collapsed from 100% to 0% in one update with it; without it the same cell
-    #: learned and held (docs/results.md, experiment skill_diag).
+    #: learned and held (docs/results.md, experiment skill_arms).
     normalize_advantage: bool = False
     clip_epsilon: float = 0.2  #: PPO ratio clipping range.
     entropy_coef: float = 1.0e-3  #: entropy bonus coefficient.
