@@ -53,9 +53,7 @@ def ablation_bars(table: list[Row], path: Path, title: str) -> Path:
                              squeeze=False)
     for col, task in enumerate(tasks):
         arms = [r for r in done if r.group[RUN.task] == task]
-        # what tells the task's arms apart: each tag or setting that varies among them (kg_prior if none)
-        varying = [k for k in arms[0].group if k != RUN.task and len({r.group[k] for r in arms}) > 1] or [RUN.kg_prior]
-        labels = [" ".join(setting_text(k, r.group[k]) for k in varying) for r in arms]
+        labels = ["\n".join(setting_text(k, r.group[k]) for k in telling(arms)) for r in arms]
         for row, (metric, name, scale) in enumerate(((RUN.success_rate, "final success [%]", 100.0),
                                                      (RUN.grasp_reward, "final grasp reward", 1.0))):
             ax = axes[row][col]
@@ -64,11 +62,30 @@ def ablation_bars(table: list[Row], path: Path, title: str) -> Path:
             ax.bar(range(len(arms)), means, yerr=halves, capsize=4, color=[f"C{i}" for i in range(len(arms))])
             ax.set_xticks(range(len(arms)), [f"{lab}\n({len(r.seeds)} seed(s))" for lab, r in zip(labels, arms,
                                                                                                    strict=True)],
-                          fontsize=7, rotation=20)
+                          fontsize=7)
             ax.set_ylabel(name)
+            if metric == RUN.success_rate:
+                ax.set_ylim(0, 105)  # a wide interval of few seeds is cut at the possible range
             ax.grid(axis="y", alpha=0.3)
         axes[0][col].set_title(task)
     return save(fig, path, title)
+
+
+def telling(arms: list[Row]) -> list[str]:
+    """The group keys that tell ``arms`` apart, in order, each one only if the keys before it do not
+    already decide its value (``mechanisms`` follows ``kg_prior``); ``kg_prior`` if none varies."""
+    from kgad.tracking.contract import RUN
+
+    kept: list[str] = []
+    for key in arms[0].group if arms else []:
+        if key == RUN.task or len({r.group[key] for r in arms}) < 2:
+            continue
+        decided: dict[tuple[str, ...], set[str]] = {}
+        for r in arms:
+            decided.setdefault(tuple(r.group[k] for k in kept), set()).add(r.group[key])
+        if not kept or any(len(values) > 1 for values in decided.values()):
+            kept.append(key)
+    return kept or [RUN.kg_prior]
 
 
 def save(fig: Any, path: Path, title: str) -> Path:
