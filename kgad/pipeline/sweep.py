@@ -320,7 +320,8 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
 
 def log_figures(client: Any, parent: str, uri: str, experiment_id: str) -> None:
     """The sweep's comparison on its parent run: the arms' final success and reward as bars
-    (95% CI over seeds), their learning curves where the cells drew them, and the table as text.
+    (95% CI over seeds), their learning curves where the cells drew them, and the table as text,
+    of the cells this parent ran (a resumed sweep's skipped cells belong to the earlier parent).
     A figure that cannot be drawn is named on stderr; the sweep's end is not stopped by it."""
     import tempfile
 

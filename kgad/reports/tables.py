@@ -111,8 +111,9 @@ def cell_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables",
     found = client.get_experiment_by_name(experiment)
     if found is None:
         raise SystemExit(f"{tool}: no experiment {experiment!r} in {uri}")
-    return client, [r for r in client.search_runs([found.experiment_id], max_results=50_000)
-                    if RUN.sweep not in r.data.tags and parent in (None, r.data.tags.get(RUN.parent))]
+    only = f"tags.`{RUN.parent}` = '{parent}'" if parent is not None else ""  # asked of the store, not scanned
+    return client, [r for r in client.search_runs([found.experiment_id], filter_string=only, max_results=50_000)
+                    if RUN.sweep not in r.data.tags]
 
 
 def rows(uri: str, experiment: str, parent: str | None = None) -> list[Row]:
