@@ -13,7 +13,7 @@ defaults:
   - success: default
   - tracking: sqlite
   - _self_                # before the experiment: an experiment file's root keys (seed, generic.*) override this file's
-  - optional experiment: null
+  - experiment: null
   - override hydra/launcher: cores   # joblib, as many cells at once as the cores hold (hydra/launcher=basic: one by one, in this process)
 
 seed: 0

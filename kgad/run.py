@@ -95,6 +95,8 @@ def check_command_line(argv: list[str]) -> None:
     refused like a bad value: its message once, exit :data:`USAGE_ERROR` (Hydra alone exits 1). A
     sweep's cells are checked by its parent (kgad.pipeline.sweep.refuse_bad_cells); Hydra's own
     flags (``--help``, ``--cfg``, ...) pass through."""
+    stripped = _without_cfg_flag(argv)  # `--cfg job` shows only a config the run would accept
+    shown, argv = stripped != argv, stripped
     if any(a.startswith("-") for a in argv):
         return
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -110,10 +112,32 @@ def check_command_line(argv: list[str]) -> None:
         pass  # not even an override: composing below names the problem
 
     try:
-        compose_dict(*argv, return_hydra_config=True)
+        composed = compose_dict(*argv, return_hydra_config=True)
     except (HydraException, OmegaConfBaseException) as err:
         print(f"kgad.run: error: {composition_error(err)}", file=sys.stderr)
         sys.exit(USAGE_ERROR)
+    if shown:
+        from omegaconf import open_dict
+
+        with open_dict(composed):
+            del composed["hydra"]
+        try:
+            typed(composed)
+        except ConfigError as err:
+            refuse(err, sweep=False)
+
+
+def _without_cfg_flag(argv: list[str]) -> list[str]:
+    """``argv`` without Hydra's ``--cfg``/``-c`` and its value (job, hydra, all), and ``--resolve``."""
+    out, skip = [], False
+    for arg in argv:
+        if skip:
+            skip = False
+        elif arg in ("--cfg", "-c"):
+            skip = True
+        elif arg != "--resolve" and not arg.startswith("--cfg="):
+            out.append(arg)
+    return out
 
 
 if __name__ == "__main__":

@@ -34,10 +34,28 @@ from kgad.pipeline.resolve import DesignError
     ("tracking.uri=http://127.0.0.1:9", r"tracking.uri='http://127.0.0.1:9' is not allowed: no MLflow tracking "
                                         r"server answers there"),
     ("tracking.uri=mlruns", r"tracking.uri='mlruns' is not allowed: MLflow 3 refuses a plain folder"),
+    # the learner's values: each failed inside torch after seconds, or trained to FINISHED on nonsense
+    ("algo.lr=-1", r"algo.lr=-1.0 is not allowed: it must be in \(0, 1\]"),
+    ("algo.minibatch_size=0", r"algo.minibatch_size=0 is not allowed: it must be an integer >= 1"),
+    ("algo.gamma=5", r"algo.gamma=5.0 is not allowed: it must be in \(0, 1\]"),
+    ("algo.hidden_sizes=[]", r"algo.hidden_sizes=\[\] is not allowed: it must list one or more layer widths"),
+    ("algo.init_std=0", r"algo.init_std=0.0 is not allowed: it must be in \(0, inf\)"),
+    ("budget.total_frames=41000", r"budget.total_frames=41000 is not allowed: it must be a multiple of "
+                                  r"budget.frames_per_batch=1024 \(training runs whole batches: 40960 or 41984\)"),
+    ("+budget.foo=1", r"budget.foo is not a key of the config .*allowed there: name, total_frames"),
+    ("+algo.learning_rate=0.1", r"algo.learning_rate is not a key of the config .*allowed there: name, lr,"),
 ])
 def test_a_config_value_that_cannot_work_is_refused_when_the_config_is_typed(compose_cfg, override, message):
     with pytest.raises(ConfigError, match=message):
         typed(compose_cfg("budget=paper", override))
+
+
+@pytest.mark.parametrize("override", ["algo.tau=0", "algo.init_random_frames=40960", "algo.buffer_size=10"])
+def test_an_off_policy_learner_that_could_not_learn_is_refused(typed_cfg, override):
+    """SAC with fewer frames than its random warm-up finished with 0 gradient steps."""
+    key = override.split("=")[0]
+    with pytest.raises(ConfigError, match=rf"{key}=\d+(\.0)? is not allowed"):
+        typed_cfg("algo=sac", "budget=paper", override)
 
 
 def test_a_tracking_store_that_is_not_sqlite_is_refused(compose_cfg, tmp_path):
@@ -95,6 +113,32 @@ def test_an_unknown_option_is_refused_once_with_exit_2_naming_the_allowed_ones(t
     assert proc.stderr.count("Could not find 'task/banana'") == 1, proc.stderr
     assert all(t in proc.stderr for t in ("cube", "egg", "gear")) and "Config search path" not in proc.stderr
     assert "Traceback" not in proc.stderr and not store.exists()  # no cell ran, no parent run
+
+
+@pytest.mark.parametrize("argv", [["experiment=nosuch"], ["-m", "experiment=nosuch,skill_arms"],
+                                  ["experiment=nosuch", "--cfg", "job"]], ids=["cell", "sweep", "cfg"])
+def test_a_misspelled_experiment_is_refused_listing_the_experiments(tmp_path, argv):
+    """It ran the default cell (the `optional` default swallowed the unknown name)."""
+    store = tmp_path / "m.db"
+    proc = subprocess.run([sys.executable, "-m", "kgad.run", *argv, "budget=smoke", f"tracking.uri=sqlite:///{store}",
+                           f"hydra.sweep.dir={tmp_path}/multirun"], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert proc.returncode != 0 and "Could not find 'experiment/nosuch'" in proc.stderr, proc.stderr[-2000:]
+    assert "skill_arms" in proc.stderr and "mechanisms" in proc.stderr  # the experiments there are
+    assert not store.exists() and "task:" not in proc.stdout  # no cell ran, no config shown
+
+
+def test_cfg_job_refuses_what_the_run_would_refuse(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "kgad.run", "algo.lr=-1", "--cfg", "job"], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 2 and "algo.lr=-1.0 is not allowed" in proc.stderr and "task:" not in proc.stdout
+
+
+def test_a_value_of_the_wrong_type_says_why_with_exit_2(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "kgad.run", "budget.total_frames=1.5"], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "budget.total_frames=1.5: Value '1.5' of type 'float' could not be converted to Integer" in proc.stderr
 
 
 @pytest.mark.parametrize(("argv", "message"), [

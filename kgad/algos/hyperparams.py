@@ -6,6 +6,7 @@ pybullet. Every field is documented where it is declared.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from omegaconf import MISSING
@@ -22,7 +23,7 @@ class PPOConfig:
 
     name: str = "ppo"  #: algorithm name (tag `algo`).
     lr: float = 0.005  #: Adam learning rate (the paper's 0.5%).
-    minibatch_size: int = 256  #: transitions per gradient step (the paper's 256).
+    minibatch_size: int = 256  #: transitions per gradient step (the paper's 256; one larger than the batch takes the whole batch).
     num_epochs: int = 4  #: passes over each collected batch.
     gamma: float = 0.99  #: discount factor.
     gae_lambda: float = 0.95  #: GAE lambda.
@@ -82,3 +83,65 @@ def check_workers(frames_per_batch: int, workers: int) -> None:
     if frames_per_batch % workers:
         raise ValueError(f"budget.frames_per_batch={frames_per_batch!r} is not allowed: it must be a multiple of "
                          f"budget.train_workers={workers} (each collects an equal share)")
+
+
+def _bad(key: str, value: object, allowed: str) -> ValueError:
+    return ValueError(f"algo.{key}={value!r} is not allowed: {allowed}")
+
+
+def _number(value: object) -> float:
+    """``value`` as a float; NaN for what is not a number (so every range check refuses it)."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+#: Each learner's numeric hyperparameters and their allowed ranges: (low, high, low open, high open).
+_RANGES: dict[str, tuple[float, float, bool, bool]] = {
+    "lr": (0.0, 1.0, True, False), "lr_actor": (0.0, 1.0, True, False), "lr_critic": (0.0, 1.0, True, False),
+    "lr_alpha": (0.0, 1.0, True, False), "alpha_init": (0.0, math.inf, True, True),
+    "gamma": (0.0, 1.0, True, False), "gae_lambda": (0.0, 1.0, False, False), "tau": (0.0, 1.0, True, False),
+    "clip_epsilon": (0.0, 1.0, True, False), "entropy_coef": (0.0, math.inf, False, True),
+    "critic_coef": (0.0, math.inf, True, True), "max_grad_norm": (0.0, math.inf, True, True),
+    "init_std": (0.0, math.inf, True, True), "utd_ratio": (0.0, math.inf, True, True),
+    "exploration_sigma": (0.0, math.inf, False, True), "policy_noise": (0.0, math.inf, False, True),
+    "noise_clip": (0.0, math.inf, False, True),
+}
+#: Integer hyperparameters and their least value.
+_LEAST: dict[str, int] = {"minibatch_size": 1, "num_epochs": 1, "batch_size": 1, "buffer_size": 1,
+                          "init_random_frames": 0, "policy_delay": 1, "torch_threads": 1}
+
+
+def _interval(low: float, high: float, low_open: bool, high_open: bool) -> str:
+    return f"{'(' if low_open else '['}{low:g}, {'inf' if math.isinf(high) else f'{high:g}'}{')' if high_open else ']'}"
+
+
+def check_hyperparams(algo: PPOConfig | OffPolicyConfig, total_frames: int) -> None:
+    """Refuse a learner setting that cannot train (a ValueError naming ``algo.<key>``, the value
+    and the allowed range) before any work starts: a learning rate <= 0, a discount above 1, no
+    hidden layer, an off-policy learner that would never leave its random warm-up within
+    ``total_frames`` (a PPO minibatch larger than the batch is the whole batch)."""
+    if isinstance(algo, OffPolicyConfig) and algo.name not in OFF_POLICY:
+        raise _bad("name", algo.name, f"an off-policy learner is one of {', '.join(OFF_POLICY)}")
+    for key, (low, high, low_open, high_open) in _RANGES.items():
+        if not hasattr(algo, key):
+            continue
+        value = _number(getattr(algo, key))
+        below = value <= low if low_open else value < low
+        above = value >= high if high_open else value > high
+        if math.isnan(value) or below or above:
+            raise _bad(key, getattr(algo, key), f"it must be in {_interval(low, high, low_open, high_open)}")
+    for key, least in _LEAST.items():
+        if hasattr(algo, key) and getattr(algo, key) < least:
+            raise _bad(key, getattr(algo, key), f"it must be an integer >= {least}")
+    if not algo.hidden_sizes or any(int(w) < 1 for w in algo.hidden_sizes):
+        raise _bad("hidden_sizes", list(algo.hidden_sizes), "it must list one or more layer widths, each >= 1")
+    if isinstance(algo, OffPolicyConfig):
+        if algo.init_random_frames >= total_frames:
+            raise _bad("init_random_frames", algo.init_random_frames,
+                       f"it must be below budget.total_frames={total_frames}, or the learner never takes a "
+                       "gradient step")
+        if algo.buffer_size < algo.batch_size:
+            raise _bad("buffer_size", algo.buffer_size, f"it must hold at least algo.batch_size={algo.batch_size} "
+                                                        "transitions")

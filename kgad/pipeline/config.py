@@ -7,6 +7,7 @@ naming the key and the type expected. Every field is documented where it is decl
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 import os
@@ -20,7 +21,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig, check_workers
+from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig, check_hyperparams, check_workers
 from kgad.design import PARAMETERS, check_bin, check_value
 from kgad.envs.reward import RewardConfig
 from kgad.envs.skill import SkillRanges
@@ -271,6 +272,13 @@ def check(cfg: Config) -> None:
                       f"it must be at least budget.frames_per_batch={b.frames_per_batch} (one batch, one update)")
     with _keyed():
         check_workers(b.frames_per_batch, b.train_workers)
+    if b.total_frames % b.frames_per_batch:
+        raise _refuse("budget.total_frames", b.total_frames,
+                      f"it must be a multiple of budget.frames_per_batch={b.frames_per_batch} (training runs whole "
+                      f"batches: {b.total_frames // b.frames_per_batch * b.frames_per_batch} or "
+                      f"{(b.total_frames // b.frames_per_batch + 1) * b.frames_per_batch})")
+    with _keyed():
+        check_hyperparams(cfg.algo, b.total_frames)
     if not 0 <= cfg.seed < SEED_LIMIT:
         raise _refuse("seed", cfg.seed, f"it must be an integer in [0, {SEED_LIMIT})")
     prm = cfg.parameter
@@ -308,7 +316,30 @@ def typed(cfg: DictConfig) -> Config:
         raise ConfigError(str(err)) from None
     if not isinstance(obj, Config):
         raise TypeError(f"expected the root config (schema Config), got {type(obj).__name__}")
+    if unknown := unknown_keys(cfg, obj):
+        key, allowed = unknown[0]
+        raise ConfigError(f"{key} is not a key of the config (a `+` override adds it, and nothing reads it); "
+                          f"allowed there: {', '.join(allowed)}")
     return obj
+
+
+def unknown_keys(node: DictConfig, obj: object, prefix: str = "") -> list[tuple[str, list[str]]]:
+    """The keys of the composed ``node`` that its typed counterpart ``obj`` has no field for (a
+    ``+group.key=value`` override adds one; converting to the schema drops it silently), each with
+    the keys allowed there."""
+    if not dataclasses.is_dataclass(obj):
+        return []
+    fields = [f.name for f in dataclasses.fields(obj)]
+    found: list[tuple[str, list[str]]] = []
+    for key in node.keys():
+        name = f"{prefix}{key}"
+        if key == "hydra" and not prefix:
+            continue
+        if key not in fields:
+            found.append((name, fields))
+        elif isinstance(child := node._get_node(key), DictConfig):
+            found += unknown_keys(child, getattr(obj, str(key)), name + ".")
+    return found
 
 
 def compose_dict(*overrides: str, conf_dir: Path = CONF_DIR, return_hydra_config: bool = False) -> DictConfig:
@@ -329,7 +360,11 @@ def compose_dict(*overrides: str, conf_dir: Path = CONF_DIR, return_hydra_config
 def composition_error(err: Exception) -> str:
     """Hydra's message of a command line that does not compose (an unknown option, a typo in a
     key), without its config search path: what a user needs to fix it, in a few lines."""
-    return str(err).split("\nConfig search path:")[0].strip()
+    text = str(err).split("\nConfig search path:")[0].strip()
+    cause = err.__cause__
+    if isinstance(cause, OmegaConfBaseException) and str(cause):  # "Error merging override k=v" alone says no why
+        text += ": " + str(cause).split("\n")[0]
+    return text
 
 
 def compose_config(*overrides: str) -> Config:
