@@ -7,7 +7,9 @@ Exit codes of a single cell: 0 done, 2 a bad command line (a config value refuse
 starts, or a design value outside its feasible range, whose MLflow run ends FAILED with the
 message), 1 a failure of the work, 128 + N stopped by signal N (SIGTERM, SIGINT: the run ends
 KILLED). In a sweep (``-m``) a refused cell fails alone and the sweep goes on to the next; a
-signal stops the sweep. A sweep resumes (``resume``, default true with ``-m``): a cell that already
+signal stops the sweep. A cell that fails in a sweep fails alone (its run ends FAILED with the
+traceback; one line on stderr) and the sweep goes on; the sweep's parent run then ends FAILED,
+its description naming the failed cells, and the sweep exits 1. A sweep resumes (``resume``, default true with ``-m``): a cell that already
 has a FINISHED run in its experiment is skipped.
 """
 
@@ -60,6 +62,8 @@ def main(cfg: DictConfig) -> float:
     try:
         return run_cell(cell_cfg, identity, startup_s=None if sweep else process_age()).eval.avg_reward
     except DesignError as err:
+        if sweep:
+            return sweeps.cell_failed(int(hydra_cfg.job.num), err)
         refuse(err, sweep)
     except Interrupted as err:
         print(f"kgad.run: {err}: the cell's run ends KILLED with what it logged", file=sys.stderr)
@@ -68,6 +72,10 @@ def main(cfg: DictConfig) -> float:
         if sweep:
             sweeps.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
         sys.exit(128 + signal.Signals[err.signal].value)
+    except Exception as err:  # a failed cell is data: its run ended FAILED with the traceback; the sweep goes on
+        if not sweep:
+            raise
+        return sweeps.cell_failed(int(hydra_cfg.job.num), err)
 
 
 def process_age() -> float | None:

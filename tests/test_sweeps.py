@@ -126,3 +126,22 @@ def test_four_writers_starting_together_on_a_new_store_all_record_their_runs(tmp
     (exp,) = [e for e in client.search_experiments() if e.name == "together"]
     runs = client.search_runs([exp.experiment_id])
     assert len(runs) == 4 and {r.info.status for r in runs} == {"FINISHED"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("launcher", sorted(LAUNCHERS))
+def test_a_sweep_with_a_failing_cell_runs_the_rest_and_ends_its_parent_failed_naming_it(tmp_path, launcher):
+    """The parent stayed RUNNING and the sweep exited 1 with Hydra's traceback."""
+    args = [sys.executable, "-m", "kgad.run", "-m", "parameter.value=5,0.05", "budget=smoke", "sim.arm=floating",
+            "sim.gif=false", "quiet=true", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep",
+            f"hydra.sweep.dir={tmp_path}/multirun", *LAUNCHERS[launcher]]
+    proc = subprocess.run(args, cwd=tmp_path, text=True, capture_output=True, timeout=300)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    assert "Traceback" not in proc.stderr and "cell #0 FAILED: DesignError" in proc.stderr
+    cells = {r.data.tags[RUN.value] if RUN.value in r.data.tags else "none": r for r in all_runs(tmp_path)}
+    assert sorted(r.info.status for r in cells.values()) == ["FAILED", "FINISHED"]  # the good cell still ran
+    (parent,) = all_runs(tmp_path, parents=True)
+    assert parent.info.status == "FAILED"
+    failed = next(r for r in cells.values() if r.info.status == "FAILED")
+    note = parent.data.tags["mlflow.note.content"]
+    assert failed.info.run_name in note and "above the feasible range" in note

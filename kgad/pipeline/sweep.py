@@ -5,8 +5,8 @@ holds the sweep's overrides and its cell count, and the cells' runs link to it
 (``mlflow.parentRunId``, so the MLflow UI nests them under it). After each cell it counts the
 sweep's cells that ended (FINISHED, FAILED, KILLED, or skipped because an earlier run FINISHED
 them), prints ``sweep: done/total cells, ETA``, and logs the progress on the parent run. At the
-end the parent run ends FINISHED if every cell finished, else FAILED; a signal that stops the
-sweep ends it KILLED (:func:`end_parent`).
+end the parent run ends FINISHED if every cell finished, else FAILED (its description naming the
+failed cells; the sweep exits 1); a signal that stops the sweep ends it KILLED (:func:`end_parent`).
 
 The progress is read from the tracking store, not from the callback's memory, so it is right
 whichever launcher runs the cells and in whatever process.
@@ -315,7 +315,33 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
         if status.count("FINISHED"):
             log_figures(client, parent, uri, run.info.experiment_id)
         ok = status.count("FINISHED") + skipped >= total
+        if not ok:
+            failed = failure_report(children, total - status.count("FINISHED") - skipped)
+            client.set_tag(parent, "mlflow.note.content", failed)
+            print(f"sweep: {failed}", file=sys.stderr, flush=True)
         client.set_terminated(parent, "FINISHED" if ok else "FAILED")
+        if not ok:
+            sys.exit(1)  # a sweep with a failed cell fails; its parent says which, its cells' runs say why
+
+
+def failure_report(children: list[Any], missing: int) -> str:
+    """The parent run's description of a sweep that did not finish every cell: each failed or
+    killed cell's run name and error, and how many cells left no run."""
+    bad = [c for c in children if c.info.status in ("FAILED", "KILLED")]
+    lines = [f"{missing} of the sweep's cells did not finish:"]
+    lines += [f"- {c.info.run_name} ({c.info.status}, run {c.info.run_id}): "
+              f"{c.data.tags.get(RUN.error, 'no error recorded')[:300]}" for c in bad]
+    if (without := missing - len(bad)) > 0:
+        lines.append(f"- {without} cell(s) left no run (failed before their run opened, or did not start)")
+    return "\n".join(lines)
+
+
+def cell_failed(job: int, err: BaseException) -> float:
+    """A sweep's cell that failed: one line on stderr (its run, if it opened, ended FAILED with the
+    traceback), and NaN as its objective, so the launcher goes on to the next cell and the sweep's
+    end (:func:`progress`) fails the parent run."""
+    print(f"kgad.run: cell #{job} FAILED: {type(err).__name__}: {err}", file=sys.stderr, flush=True)
+    return float("nan")
 
 
 def log_figures(client: Any, parent: str, uri: str, experiment_id: str) -> None:
