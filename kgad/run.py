@@ -150,4 +150,7 @@ def _without_cfg_flag(argv: list[str]) -> list[str]:
 
 if __name__ == "__main__":
     check_command_line(sys.argv[1:])
-    main()
+    try:
+        main()
+    finally:  # a sweep whose launcher died (a killed worker) still ends its runs
+        sweeps.abandoned()

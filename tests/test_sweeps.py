@@ -145,3 +145,62 @@ def test_a_sweep_with_a_failing_cell_runs_the_rest_and_ends_its_parent_failed_na
     failed = next(r for r in cells.values() if r.info.status == "FAILED")
     note = parent.data.tags["mlflow.note.content"]
     assert failed.info.run_name in note and "above the feasible range" in note
+
+
+def _wait_for(predicate, proc: subprocess.Popen[str], timeout: float = 300.0):
+    """Poll ``predicate()`` until it returns something truthy (the process must stay alive)."""
+    deadline = time.monotonic() + timeout
+    while not (found := predicate()):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1][-3000:]
+        time.sleep(0.3)
+    return found
+
+
+def _training(tmp_path: Path) -> list:
+    """The cells' RUNNING runs that have streamed a training curve point."""
+    return [r for r in all_runs(tmp_path) if r.info.status == "RUNNING" and any(m.startswith("train/")
+                                                                                for m in r.data.metrics)]
+
+
+@pytest.mark.slow
+def test_a_killed_joblib_worker_leaves_no_run_running(tmp_path):
+    """kill -9 of one worker ended the sweep with TerminatedWorkerError and left the parent and both
+    in-flight cells RUNNING for ever."""
+    args = [sys.executable, "-m", "kgad.run", "-m", "seed=1,2", "budget=smoke", "budget.total_frames=1600",
+            "sim.arm=floating", "sim.gif=false", "quiet=true", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
+            "tracking.experiment=sweep", f"hydra.sweep.dir={tmp_path}/multirun", *LAUNCHERS["joblib"]]
+    proc = subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    (victim, *_) = _wait_for(lambda: _training(tmp_path), proc)
+    os.kill(int(victim.data.tags[RUN.pid]), signal.SIGKILL)
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode != 0
+    runs = {r.info.run_id: r for r in all_runs(tmp_path)}
+    assert not [r for r in runs.values() if r.info.status == "RUNNING"], err[-3000:]
+    assert runs[victim.info.run_id].info.status == "KILLED"
+    (parent,) = all_runs(tmp_path, parents=True)
+    assert parent.info.status == "FAILED" and "did not finish" in parent.data.tags["mlflow.note.content"]
+
+
+@pytest.mark.slow
+def test_a_killed_cell_is_told_from_a_live_one_and_reaped(tmp_path):
+    """A kill -9'd cell stayed RUNNING with no way to tell it from a live one."""
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    args = [sys.executable, "-m", "kgad.run", "budget=smoke", "budget.total_frames=1600", "sim.arm=floating",
+            "sim.gif=false", "quiet=true", f"tracking.uri={uri}", "tracking.experiment=sweep"]
+    live = subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    _wait_for(lambda: _training(tmp_path), live)
+    doomed = subprocess.Popen(args + ["seed=1"], cwd=tmp_path, text=True, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE)
+    (victim,) = _wait_for(lambda: [r for r in _training(tmp_path) if r.data.tags[RUN.seed] == "1"], doomed)
+    doomed.kill()
+    doomed.wait()
+    reaper = subprocess.run([sys.executable, "-m", "kgad.tracking", "reap", "--tracking-uri", uri], text=True,
+                            capture_output=True, timeout=120)
+    assert reaper.returncode == 0, reaper.stderr
+    assert '"reaped": 1' in reaper.stdout and victim.info.run_id in reaper.stderr  # the live cell is left alone
+    runs = {r.info.run_id: r for r in all_runs(tmp_path)}
+    assert runs[victim.info.run_id].info.status == "KILLED"
+    assert "is gone" in runs[victim.info.run_id].data.tags[RUN.reaped]
+    assert [r.info.status for r in runs.values() if r.info.run_id != victim.info.run_id] == ["RUNNING"]
+    live.kill()
+    live.wait()

@@ -99,10 +99,17 @@ class SweepRun(Callback):
         client, exp_id = store.open_experiment(uri, experiment)
         from mlflow.tracking.context.registry import resolve_tags
 
+        from kgad.tracking.liveness import Heartbeat, identity_tags, reap
+
+        if dead := reap(uri, [experiment]):  # runs of dead cells (kill -9, a lost machine) are no longer RUNNING
+            print(f"sweep: {len(dead)} stale RUNNING run(s) of experiment '{experiment}' ended KILLED "
+                  f"({dead[0][1]}{', ...' if len(dead) > 1 else ''})", file=sys.stderr, flush=True)
         run = client.create_run(exp_id, run_name=f"sweep {Path(config.hydra.sweep.dir).name}", tags={
-            **resolve_tags(), RUN.sweep: "true", RUN.sweep_dir: str(Path(config.hydra.sweep.dir).resolve()),
+            **resolve_tags(), **identity_tags(), RUN.sweep: "true",
+            RUN.sweep_dir: str(Path(config.hydra.sweep.dir).resolve()),
             RUN.sweep_overrides: " ".join(config.hydra.overrides.task), RUN.sweep_cells: str(len(cells)),
         })
+        self.heartbeat = Heartbeat(client, run.info.run_id)
         client.log_text(run.info.run_id, "\n".join(" ".join(c) for c in cells) + "\n", RUN.sweep_cells_file)
         client.log_text(run.info.run_id, OmegaConf.to_yaml(config.hydra.sweeper), RUN.sweeper_file)
         sweep_dir = Path(config.hydra.sweep.dir)
@@ -112,14 +119,21 @@ class SweepRun(Callback):
         print(f"sweep: {len(cells)} cells; parent run {run.info.run_id} in {uri} (experiment '{experiment}')",
               file=sys.stderr, flush=True)
         os.environ[SWEEP_PID_ENV] = str(os.getpid())  # the launcher's workers inherit it: in_worker()
+        os.environ[SWEEP_DIR_ENV], os.environ[SWEEP_URI_ENV] = str(sweep_dir), uri  # for abandoned()
         if "RayLauncher" in str(OmegaConf.select(config, "hydra.launcher._target_", default="")):
             start_ray(sweep_dir, OmegaConf.select(config, "hydra.launcher.ray.init", default=None) or {})
         forward_signals(sweep_dir, uri)  # after Ray's start: ray.init replaces the SIGTERM handler
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What a launcher pickles for its workers (joblib's, Ray's): not the parent's heartbeat thread."""
+        return {k: v for k, v in self.__dict__.items() if k != "heartbeat"}
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         progress(config.hydra.sweep.dir, config.tracking.uri, final=False)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        if getattr(self, "heartbeat", None) is not None:
+            self.heartbeat.stop()
         progress(config.hydra.sweep.dir, config.tracking.uri, final=True)
 
 
@@ -158,6 +172,38 @@ def start_ray(sweep_dir: Path, init: DictConfig | dict[str, Any]) -> None:
 
 #: The environment variable naming the sweep's main process (set by :class:`SweepRun`).
 SWEEP_PID_ENV = "KGAD_SWEEP_PID"
+#: The environment variables naming the sweep's folder and store in its main process (:func:`abandoned`).
+SWEEP_DIR_ENV, SWEEP_URI_ENV = "KGAD_SWEEP_DIR", "KGAD_SWEEP_URI"
+
+
+def abandoned() -> None:
+    """In the sweep's main process, after Hydra's multirun returned or raised: if the sweep's
+    parent run is still RUNNING, its end never came (a launcher's worker was killed: joblib's
+    TerminatedWorkerError ends the launcher). Stop the cells still running (SIGTERM: they end
+    their runs KILLED), end KILLED those whose worker is gone (the error tag says so), and end the
+    parent FAILED naming them. Nothing is left RUNNING."""
+    sweep_dir, uri = os.environ.get(SWEEP_DIR_ENV), os.environ.get(SWEEP_URI_ENV)
+    if sweep_dir is None or uri is None or os.environ.get(SWEEP_PID_ENV) != str(os.getpid()):
+        return
+    try:
+        found = _parent(sweep_dir, uri)
+        if found is None or found[2].info.status != "RUNNING":
+            return
+        client, parent, run = found
+        _stop_cells(sweep_dir, uri, signal.SIGTERM, "its worker died or the launcher stopped (the sweep's main "
+                                                     "process ended the run)")
+        children = client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}'",
+                                      max_results=50_000)
+        total = int(run.data.tags.get(RUN.sweep_cells, "0"))
+        done = sum(c.info.status == "FINISHED" for c in children)
+        report = failure_report(children, total - done)
+        client.set_tag(parent, "mlflow.note.content", "The sweep's launcher stopped before its end. " + report)
+        client.set_terminated(parent, "FAILED")
+        print(f"sweep: the launcher stopped before the sweep's end (a worker process died?); its parent run ends "
+              f"FAILED. {report}", file=sys.stderr, flush=True)
+    except Exception as err:  # noqa: BLE001 - the launcher's own error is the one to exit with
+        print(f"sweep: could not end the sweep's runs ({type(err).__name__}: {err}); "
+              "`python -m kgad.tracking reap` ends them", file=sys.stderr, flush=True)
 
 
 def in_worker() -> bool:
@@ -187,25 +233,37 @@ def forward_signals(sweep_dir: str | Path, uri: str) -> None:
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, signal.SIG_IGN)  # once
         (Path(sweep_dir) / STOP_FILE).write_text(f"{signal.Signals(signum).name}\n")
-        workers = [c for c in psutil.Process().children() if not _is_tracker(c)]
-        for proc in _cell_processes(workers):
-            with contextlib.suppress(psutil.Error):
-                proc.send_signal(signum)
-        deadline = time.monotonic() + WORKER_GRACE_S
-        while time.monotonic() < deadline and _running_cells(sweep_dir, uri):
-            time.sleep(0.5)
-        _end_running_cells(sweep_dir, uri, signal.Signals(signum).name)
+        _stop_cells(sweep_dir, uri, signum, f"stopped by {signal.Signals(signum).name} (the sweep ended the run: "
+                                            "its worker did not)")
         end_parent(sweep_dir, uri, "KILLED")
         print(f"sweep: stopped by {signal.Signals(signum).name}; its parent run ends KILLED", file=sys.stderr,
               flush=True)
-        for proc in [d for w in workers for d in _descendants(w)] + workers:
-            with contextlib.suppress(psutil.Error):
-                proc.kill()
         os._exit(128 + signum)  # the launcher's pool is gone: nothing left to unwind
 
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, stop)
+
+
+def _stop_cells(sweep_dir: str | Path, uri: str, signum: int, why: str) -> None:
+    """Pass ``signum`` on to the processes running the sweep's cells, wait until none of its runs
+    is RUNNING (at most :data:`WORKER_GRACE_S`), end KILLED those still RUNNING (``why`` in their
+    error tag), then end what is left of the workers."""
+    import psutil
+
+    workers = [c for c in psutil.Process().children() if not _is_tracker(c)]
+    for proc in _cell_processes(workers):
+        with contextlib.suppress(psutil.Error):
+            proc.send_signal(signum)
+    deadline = time.monotonic() + WORKER_GRACE_S
+    while time.monotonic() < deadline and _running_cells(sweep_dir, uri):
+        if not any(p.is_running() for p in _cell_processes(workers)):
+            break  # no worker left to end its run
+        time.sleep(0.5)
+    _end_running_cells(sweep_dir, uri, why)
+    for proc in [d for w in workers for d in _descendants(w)] + workers:
+        with contextlib.suppress(psutil.Error):
+            proc.kill()
 
 
 def stopping(sweep_dir: str | Path) -> bool:
@@ -248,13 +306,12 @@ def _name(proc: Any) -> str:
         return ""
 
 
-def _end_running_cells(sweep_dir: str | Path, uri: str, signame: str) -> None:
+def _end_running_cells(sweep_dir: str | Path, uri: str, why: str) -> None:
     """End KILLED the sweep's cell runs still RUNNING after the grace (a worker that died
-    before it could end its run): no run is left RUNNING by a stopped sweep."""
+    before it could end its run), ``why`` in their error tag: no run is left RUNNING by a stopped sweep."""
     for client, child in _running_cells(sweep_dir, uri):
         with contextlib.suppress(Exception):
-            client.set_tag(child.info.run_id, RUN.error, f"Interrupted: stopped by {signame} (the sweep ended the run: "
-                                                       "its worker did not)")
+            client.set_tag(child.info.run_id, RUN.error, f"Interrupted: {why}")
             client.set_terminated(child.info.run_id, "KILLED")
 
 

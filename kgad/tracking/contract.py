@@ -40,6 +40,11 @@ class RunContract:
     sweep_overrides: str = "overrides"  #: a sweep's parent run: its command line's overrides
     archived_id: str = "kgad.archived_id"  #: an imported run: its id in the store it was archived from
     policy_model: str = "kgad.policy_model"  #: the id of the run's policy as an MLflow logged model
+    # tags: liveness (kgad.tracking.liveness)
+    host: str = "kgad.host"  #: the host the cell runs on
+    pid: str = "kgad.pid"  #: the cell's process id there
+    heartbeat: str = "kgad.heartbeat"  #: epoch seconds of the cell's last heartbeat (renewed while it runs)
+    reaped: str = "kgad.reaped"  #: why the reaper ended the run KILLED (its cell was dead)
     # metrics
     objective: str = "eval/avg_reward"  #: the evaluation reward per episode, its grasps summed (the sweepers' objective)
     success_rate: str = "eval/success_rate"

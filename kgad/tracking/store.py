@@ -259,12 +259,16 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
     client, exp_id = open_experiment(uri, experiment)
     # MLflow's own context tags (mlflow.user, mlflow.source.*, mlflow.source.git.commit), as a
     # fluent mlflow.start_run would set them
-    run = client.create_run(exp_id, run_name=run_name, start_time=start_time, tags=resolve_tags())
+    from kgad.tracking.liveness import Heartbeat, identity_tags
+
+    run = client.create_run(exp_id, run_name=run_name, start_time=start_time, tags={**resolve_tags(),
+                                                                                      **identity_tags()})
     cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id)
-    monitor = None
+    monitor = heart = None
     status = "FAILED"
     with signals_interrupt() as hold:
         try:
+            heart = Heartbeat(client, run.info.run_id)  # a dead cell's run is told from a live one (liveness.reap)
             monitor = system_metrics(run.info.run_id, uri)
             yield cell
             status = "FINISHED"
@@ -277,6 +281,8 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
             raise
         finally:
             hold()  # a signal now must not leave the run open
+            if heart is not None:
+                heart.stop()
             if monitor is not None:
                 monitor.finish()
             client.set_terminated(cell.run_id, status)
