@@ -331,14 +331,14 @@ def unknown_keys(node: DictConfig, obj: object, prefix: str = "") -> list[tuple[
         return []
     fields = [f.name for f in dataclasses.fields(obj)]
     found: list[tuple[str, list[str]]] = []
-    for key in node.keys():
+    for key in map(str, node.keys()):
         name = f"{prefix}{key}"
         if key == "hydra" and not prefix:
             continue
         if key not in fields:
             found.append((name, fields))
         elif isinstance(child := node._get_node(key), DictConfig):
-            found += unknown_keys(child, getattr(obj, str(key)), name + ".")
+            found += unknown_keys(child, getattr(obj, key), name + ".")
     return found
 
 

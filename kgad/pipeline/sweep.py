@@ -227,7 +227,6 @@ def forward_signals(sweep_dir: str | Path, uri: str) -> None:
     whose cells end their runs KILLED, waits until none of the sweep's runs is RUNNING (at most
     :data:`WORKER_GRACE_S`), ends the parent run KILLED, ends what is left of the workers and
     exits with 128 + the signal's number."""
-    import psutil
 
     def stop(signum: int, frame: object) -> None:
         for sig in (signal.SIGTERM, signal.SIGINT):
