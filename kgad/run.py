@@ -43,7 +43,7 @@ def main(cfg: DictConfig) -> float:
     from kgad.pipeline.cell import run_cell
     from kgad.pipeline.identity import cell_identity, finished_twin
     from kgad.tracking.contract import RUN
-    from kgad.tracking.store import Interrupted
+    from kgad.tracking.store import Interrupted, StoreGone
 
     hydra_cfg = HydraConfig.get()
     if sweep and sweeps.stopping(hydra_cfg.sweep.dir):
@@ -72,6 +72,11 @@ def main(cfg: DictConfig) -> float:
         if sweep:
             sweeps.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
         sys.exit(128 + signal.Signals[err.signal].value)
+    except StoreGone as err:
+        if sweep:
+            return sweeps.cell_failed(int(hydra_cfg.job.num), err)
+        print(f"kgad.run: error: {err}", file=sys.stderr)
+        sys.exit(1)
     except Exception as err:  # a failed cell is data: its run ended FAILED with the traceback; the sweep goes on
         if not sweep:
             raise
@@ -149,6 +154,9 @@ def _without_cfg_flag(argv: list[str]) -> list[str]:
 
 
 if __name__ == "__main__":
+    from kgad.tracking.uri import bound_http_retries
+
+    bound_http_retries()  # a dead tracking server fails a cell in seconds, not MLflow's ~12 minutes
     check_command_line(sys.argv[1:])
     try:
         main()

@@ -4,6 +4,7 @@ record their runs."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -204,3 +205,64 @@ def test_a_killed_cell_is_told_from_a_live_one_and_reaped(tmp_path):
     assert [r.info.status for r in runs.values() if r.info.run_id != victim.info.run_id] == ["RUNNING"]
     live.kill()
     live.wait()
+
+
+@pytest.mark.slow
+def test_a_tracking_server_that_dies_mid_cell_fails_the_cell_within_a_minute_and_its_spool_replays(tmp_path):
+    """The cell hung ~12 minutes in MLflow's retries, exited 1 with a traceback, and lost its records."""
+    port = free_port()
+    server_cmd = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", f"sqlite:///{tmp_path}/s.db",
+                  "--default-artifact-root", str(tmp_path / "art"), "--host", "127.0.0.1", "--port", str(port),
+                  "--workers", "1"]
+    uri = f"http://127.0.0.1:{port}"
+    server = subprocess.Popen(server_cmd, cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        from kgad.tracking.uri import healthy
+
+        deadline = time.monotonic() + 120
+        while not healthy(uri):
+            assert time.monotonic() < deadline and server.poll() is None
+            time.sleep(0.5)
+        cell = subprocess.Popen([sys.executable, "-m", "kgad.run", "budget=smoke", "budget.total_frames=3200",
+                                 "sim.arm=floating", "sim.gif=false", "quiet=true", f"tracking.uri={uri}"],
+                                cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        client = MlflowClient(uri)
+
+        def training() -> list:
+            exp = client.get_experiment_by_name("kgad")
+            return [] if exp is None else [r for r in client.search_runs([exp.experiment_id])
+                                           if any(m.startswith("train/") for m in r.data.metrics)]
+
+        (run,) = _wait_for(training, cell)
+        os.killpg(server.pid, signal.SIGKILL)
+        server.wait()
+        killed = time.monotonic()
+        _, err = cell.communicate(timeout=90)
+        assert time.monotonic() - killed < 60, "the cell outlived a dead server by a minute"
+        assert cell.returncode == 1 and "Traceback" not in err, err[-3000:]
+        assert err.count("stopped answering") == 1 and "Retrying" not in err, err[-3000:]
+        spool = tmp_path / "kgad-spool" / run.info.run_id
+        assert (spool / "records.jsonl").is_file()
+        server = subprocess.Popen(server_cmd, cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 120
+        while not healthy(uri):
+            assert time.monotonic() < deadline and server.poll() is None
+            time.sleep(0.5)
+        replay = subprocess.run([sys.executable, "-m", "kgad.tracking", "replay", str(spool)], text=True,
+                                capture_output=True, timeout=120)
+        assert replay.returncode == 0, replay.stderr
+        after = client.get_run(run.info.run_id)
+        assert after.info.status == "FAILED" and "stopped answering" in after.data.tags[RUN.error]
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(server.pid, signal.SIGKILL)
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])

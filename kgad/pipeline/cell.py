@@ -142,7 +142,8 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
     if cfg.tracking.parent_run:
         tags[RUN.parent] = cfg.tracking.parent_run
     name = run_name(cfg)
-    with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, name, start_time=started_at) as run:
+    with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, name, start_time=started_at,
+                        spool_root=Path(cfg.tracking.spool)) as run:
         run.set_tags(tags)
         run.log_params(result_params(cfg))
         run.log_text(resolved_yaml, RUN.config_file)

@@ -198,6 +198,9 @@ class TrackingConfig:
     #: the parent run of the sweep this cell belongs to (set by kgad.run from the sweep's folder;
     #: kgad.pipeline.sweep), or null.
     parent_run: str | None = None
+    #: where a cell spools what it could not write if the store stops answering mid-cell (a
+    #: folder per run, replayable: python -m kgad.tracking replay DIR); relative to the working folder.
+    spool: str = "kgad-spool"
 
 
 @dataclass

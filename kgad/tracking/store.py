@@ -13,6 +13,7 @@ import fcntl
 import json
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import time
@@ -45,15 +46,81 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return out
 
 
+class StoreGone(RuntimeError):
+    """The tracking store stopped answering mid-cell (a server that died, after MLflow's bounded
+    retries: kgad.tracking.uri.bound_http_retries). What the cell could not write is in its spool
+    folder, replayable with ``python -m kgad.tracking replay DIR``."""
+
+    def __init__(self, uri: str, spool: Path, cause: BaseException) -> None:
+        self.uri, self.spool = uri, spool
+        first = str(cause).strip().splitlines()[0][:300] if str(cause).strip() else type(cause).__name__
+        super().__init__(f"the tracking store {uri} stopped answering ({first}); the cell ends FAILED. What it "
+                         f"could not write is spooled in {spool}: replay it once the store is back with "
+                         f"`python -m kgad.tracking replay {spool}`")
+
+
+def unreachable(err: BaseException) -> bool:
+    """Whether ``err`` (or its cause) says the store cannot be reached: a connection refused or
+    reset, a timeout, MLflow's retries exhausted."""
+    seen: BaseException | None = err
+    while seen is not None:
+        name, text = type(seen).__name__, str(seen)
+        if name in ("ConnectionError", "ConnectTimeout", "ReadTimeout", "MaxRetryError", "NewConnectionError",
+                    "ConnectionRefusedError", "ConnectionResetError") or "Max retries exceeded" in text \
+                or "Connection refused" in text or "Connection aborted" in text:
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
+
+
+#: The file of a spool folder that holds its records, one JSON object a line.
+SPOOL_RECORDS = "records.jsonl"
+
+
 @dataclass
 class CellRun:
-    """An open MLflow run of one cell, with logging time accounted."""
+    """An open MLflow run of one cell, with logging time accounted. Every write goes through
+    :meth:`_write`: once the store stops answering, that write and every later one go to a spool
+    folder (``spool_root/<run id>``) instead, and :class:`StoreGone` ends the cell."""
 
     client: MlflowClient
     run_id: str
     experiment_id: str
     logging_time: float = 0.0
     _artifact_dir: Path = field(default_factory=lambda: Path(tempfile.mkdtemp(prefix="kgad-artifacts-")))
+    uri: str = ""  #: the store's URI (named in the spool)
+    spool_root: Path | None = None  #: where a spool folder is made if the store stops answering
+    spool: Path | None = None  #: the spool folder, once the store stopped answering
+
+    def _write(self, record: dict[str, Any], call: Callable[[], object]) -> None:
+        """Do ``call`` (a write to the store), or spool ``record`` if the store is gone."""
+        if self.spool is None:
+            try:
+                call()
+                return
+            except Exception as err:
+                if not unreachable(err):
+                    raise
+                self._open_spool()
+                self._spool(record)
+                raise StoreGone(self.uri, self.spool, err) from err  # type: ignore[arg-type]
+        self._spool(record)
+
+    def _open_spool(self) -> None:
+        root = self.spool_root if self.spool_root is not None else Path("kgad-spool")
+        self.spool = (root / self.run_id).resolve()
+        (self.spool / "files").mkdir(parents=True, exist_ok=True)
+        (self.spool / "store.json").write_text(json.dumps({"uri": self.uri, "run_id": self.run_id}) + "\n")
+
+    def _spool(self, record: dict[str, Any]) -> None:
+        assert self.spool is not None
+        if "file" in record:  # the artifact itself: the temporary artifact folder is removed at the end
+            src = Path(record["file"])
+            dst = self.spool / "files" / f"{len(list((self.spool / 'files').iterdir()))}-{src.name}"
+            (shutil.copytree if src.is_dir() else shutil.copy2)(src, dst)
+            record = {**record, "file": str(dst.relative_to(self.spool))}
+        with open(self.spool / SPOOL_RECORDS, "a") as fh:
+            fh.write(json.dumps(record) + "\n")
 
     def log_params(self, params: Mapping[str, str]) -> None:
         from mlflow.entities import Param
@@ -61,14 +128,18 @@ class CellRun:
         tic = time.perf_counter()
         items = [Param(k[:250], str(v)[:6000]) for k, v in params.items()]
         for i in range(0, len(items), _PARAM_BATCH):
-            self.client.log_batch(self.run_id, params=items[i : i + _PARAM_BATCH])
+            part = items[i : i + _PARAM_BATCH]
+            self._write({"op": "params", "items": [[p.key, p.value] for p in part]},
+                        lambda part=part: self.client.log_batch(self.run_id, params=part))  # type: ignore[misc]
         self.logging_time += time.perf_counter() - tic
 
     def set_tags(self, tags: Mapping[str, object]) -> None:
         from mlflow.entities import RunTag
 
         tic = time.perf_counter()
-        self.client.log_batch(self.run_id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
+        items = [RunTag(k, str(v)) for k, v in tags.items()]
+        self._write({"op": "tags", "items": [[t.key, t.value] for t in items]},
+                    lambda: self.client.log_batch(self.run_id, tags=items))
         self.logging_time += time.perf_counter() - tic
 
     def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
@@ -82,7 +153,9 @@ class CellRun:
         stamp = int(time.time() * 1000)
         items = [Metric(name, float(value), stamp, int(step)) for name, value, step in points]
         for i in range(0, len(items), _BATCH):
-            self.client.log_batch(self.run_id, metrics=items[i : i + _BATCH])
+            part = items[i : i + _BATCH]
+            self._write({"op": "metrics", "items": [[m.key, m.value, m.timestamp, m.step] for m in part]},
+                        lambda part=part: self.client.log_batch(self.run_id, metrics=part))  # type: ignore[misc]
         self.logging_time += time.perf_counter() - tic
 
     def log_text(self, text: str, name: str) -> None:
@@ -95,8 +168,14 @@ class CellRun:
 
     def log_file(self, path: Path) -> None:
         tic = time.perf_counter()
-        self.client.log_artifact(self.run_id, str(path))
+        self._write({"op": "artifact", "file": str(path)}, lambda: self.client.log_artifact(self.run_id, str(path)))
         self.logging_time += time.perf_counter() - tic
+
+    def terminate(self, status: str) -> None:
+        """End the run ``status`` (spooled, with its end time, if the store is gone)."""
+        end = int(time.time() * 1000)
+        self._write({"op": "end", "status": status, "end_time": end},
+                    lambda: self.client.set_terminated(self.run_id, status, end_time=end))
 
     def describe(self, text: str) -> None:
         """The run's description in the MLflow UI (MLflow's tag ``mlflow.note.content``)."""
@@ -107,6 +186,9 @@ class CellRun:
         this run, so ``models:/<id>`` loads it and the UI lists it under the run; its id becomes
         the tag :attr:`RUN.policy_model`. Returns the id."""
         tic = time.perf_counter()
+        if self.spool is not None:  # the store is gone: the model's files wait in the spool as an artifact
+            self._spool({"op": "artifact", "file": str(local)})
+            return ""
         model = self.client.create_logged_model(self.experiment_id, name=name, source_run_id=self.run_id,
                                                 model_type=model_type)
         try:
@@ -249,21 +331,28 @@ def finished_run(uri: str, experiment: str, config_hash: str) -> Run | None:
 
 
 @contextmanager
-def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = None) -> Iterator[CellRun]:
+def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = None,
+             spool_root: Path | None = None) -> Iterator[CellRun]:
     """Open one MLflow run (its start ``start_time``, ms since the epoch, if given: when the cell
     began, before the store was opened); end it FINISHED, KILLED on SIGTERM or SIGINT
     (:class:`Interrupted`, re-raised), or FAILED with the error recorded (re-raised). Its temporary
-    artifact folder is removed at the end."""
+    artifact folder is removed at the end. A store that stops answering (:class:`StoreGone`): the
+    rest, its end included, goes to a spool folder under ``spool_root`` (default ``./kgad-spool``)."""
     from mlflow.tracking.context.registry import resolve_tags
 
     client, exp_id = open_experiment(uri, experiment)
+    if not uri.startswith("sqlite:"):  # a dead server's retries print a warning each: StoreGone says it once
+        import logging
+
+        logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)
+        logging.getLogger("mlflow.system_metrics").setLevel(logging.ERROR)
     # MLflow's own context tags (mlflow.user, mlflow.source.*, mlflow.source.git.commit), as a
     # fluent mlflow.start_run would set them
     from kgad.tracking.liveness import Heartbeat, identity_tags
 
     run = client.create_run(exp_id, run_name=run_name, start_time=start_time, tags={**resolve_tags(),
                                                                                       **identity_tags()})
-    cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id)
+    cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id, uri=uri, spool_root=spool_root)
     monitor = heart = None
     status = "FAILED"
     with signals_interrupt() as hold:
@@ -285,8 +374,60 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
                 heart.stop()
             if monitor is not None:
                 monitor.finish()
-            client.set_terminated(cell.run_id, status)
-            shutil.rmtree(cell.artifact_dir, ignore_errors=True)
+            try:
+                cell.terminate(status)
+            except StoreGone as gone:
+                if status == "FINISHED":  # the end was the first write that failed: the store's is the error
+                    raise
+                print(f"kgad: {gone}", file=sys.stderr, flush=True)  # the cell's own error goes on up
+            finally:
+                shutil.rmtree(cell.artifact_dir, ignore_errors=True)
+
+
+def replay_spool(spool: Path, uri: str | None = None) -> dict[str, Any]:
+    """Write a spool folder's records (:meth:`CellRun._write`) to its run in the store (``uri``, or
+    the one it names), in order, then rename the records ``replayed.jsonl`` so they are not written
+    twice. Returns what was written."""
+    from mlflow.entities import Metric, Param, RunTag
+
+    header = json.loads((spool / "store.json").read_text())
+    uri = uri or header["uri"]
+    records_file = spool / SPOOL_RECORDS
+    if not records_file.is_file():
+        raise FileNotFoundError(f"{spool} holds no {SPOOL_RECORDS} (replayed already, or no spool folder)")
+    from mlflow.tracking import MlflowClient
+
+    client, run_id = MlflowClient(tracking_uri=uri), header["run_id"]
+    client.get_run(run_id)  # the run must be there: its start reached the store
+    counts: dict[str, int] = {}
+    for line in records_file.read_text().splitlines():
+        rec = json.loads(line)
+        op = rec["op"]
+        if op == "metrics":
+            client.log_batch(run_id, metrics=[Metric(k, float(v), int(t), int(st)) for k, v, t, st in rec["items"]])
+        elif op == "params":
+            client.log_batch(run_id, params=[Param(k, v) for k, v in rec["items"]])
+        elif op == "tags":
+            client.log_batch(run_id, tags=[RunTag(k, v) for k, v in rec["items"]])
+        elif op == "artifact":
+            path = spool / rec["file"]
+            name = path.name.split("-", 1)[1]
+            if path.is_dir():
+                client.log_artifacts(run_id, str(path), artifact_path=name)
+            else:
+                staged = path.with_name(name)
+                shutil.copy2(path, staged)
+                try:
+                    client.log_artifact(run_id, str(staged))
+                finally:
+                    staged.unlink()
+        elif op == "end":
+            client.set_terminated(run_id, rec["status"], end_time=rec["end_time"])
+        else:
+            raise ValueError(f"{records_file}: unknown record {op!r}")
+        counts[op] = counts.get(op, 0) + 1
+    records_file.rename(spool / "replayed.jsonl")
+    return {"run_id": run_id, "uri": uri, "records": counts}
 
 
 #: Seconds between two samples of a run's system metrics (CPU, memory, disk, network: system/*).

@@ -61,3 +61,17 @@ def check_tracking_uri(uri: str, key: str = "tracking.uri", create: bool = True)
     if not folder.is_dir() or not os.access(folder, os.W_OK):
         raise _refuse(key, uri, f"the folder {folder} does not exist or cannot be written "
                                 f"(the store is created there)")
+
+
+#: MLflow's HTTP retry settings for a cell (MLflow's own default retries a dead server for ~12
+#: minutes): a dead server costs a few seconds per call, and a cell ends within a minute.
+#: A value the user set in the environment is kept.
+HTTP_RETRIES: dict[str, str] = {"MLFLOW_HTTP_REQUEST_MAX_RETRIES": "2", "MLFLOW_HTTP_REQUEST_BACKOFF_FACTOR": "1",
+                                "MLFLOW_HTTP_REQUEST_BACKOFF_JITTER": "0.5", "MLFLOW_HTTP_REQUEST_TIMEOUT": "15"}
+
+
+def bound_http_retries() -> None:
+    """Set :data:`HTTP_RETRIES` in this process's environment where not set (read by MLflow's
+    REST client at each request; the launcher's workers inherit them)."""
+    for key, value in HTTP_RETRIES.items():
+        os.environ.setdefault(key, value)
