@@ -43,7 +43,7 @@ def main(cfg: DictConfig) -> float:
     from kgad.pipeline.cell import run_cell
     from kgad.pipeline.identity import cell_identity, finished_twin
     from kgad.tracking.contract import RUN
-    from kgad.tracking.store import Interrupted, StoreGone
+    from kgad.tracking.store import Claimed, Interrupted, StoreGone
 
     hydra_cfg = HydraConfig.get()
     if sweep and sweeps.stopping(hydra_cfg.sweep.dir):
@@ -72,6 +72,11 @@ def main(cfg: DictConfig) -> float:
         if sweep:
             sweeps.end_parent(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, "KILLED")
         sys.exit(128 + signal.Signals[err.signal].value)
+    except Claimed as err:  # another sweep of the same grid runs this cell: it counts as done here
+        print(f"kgad.run: skipped: {err}", file=sys.stderr)
+        if sweep:
+            sweeps.count_skipped(hydra_cfg.sweep.dir, cell_cfg.tracking.uri, int(hydra_cfg.job.num))
+        return float("nan")
     except StoreGone as err:
         if sweep:
             return sweeps.cell_failed(int(hydra_cfg.job.num), err)

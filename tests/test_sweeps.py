@@ -266,3 +266,27 @@ def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return int(sock.getsockname()[1])
+
+
+@pytest.mark.slow
+def test_two_identical_sweeps_at_once_split_the_cells_and_the_table_counts_each_once(tmp_path):
+    """The same sweep started twice at once ran every cell twice, and the tables averaged the
+    duplicates as if they were seeds."""
+    def start(name: str) -> subprocess.Popen[str]:
+        args = [sys.executable, "-m", "kgad.run", "-m", "seed=1,2,3", "budget=smoke", "sim.arm=floating",
+                "sim.gif=false", "quiet=true", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
+                "tracking.experiment=sweep", f"hydra.sweep.dir={tmp_path}/{name}", *LAUNCHERS["basic"]]
+        return subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+    sweeps = [start("a"), start("b")]
+    errs = [p.communicate(timeout=600)[1] for p in sweeps]
+    assert [p.returncode for p in sweeps] == [0, 0], errs[0][-2000:] + errs[1][-2000:]
+    finished = [r for r in all_runs(tmp_path) if r.info.status == "FINISHED"]
+    hashes = [r.data.tags[RUN.config_hash] for r in finished]
+    assert len(hashes) == len(set(hashes)) == len(SEEDS) - 1  # one FINISHED run per cell
+    assert all(p.info.status == "FINISHED" for p in all_runs(tmp_path, parents=True))
+    from kgad.reports.tables import first_of_each_cell
+
+    twin = finished[0]
+    done, twins = first_of_each_cell([*finished, twin])  # a duplicate, as two stores merged would give
+    assert len(done) == len(finished) and twins == [twin]

@@ -143,7 +143,8 @@ def run_cell(cfg: Config, identity: dict[str, str] | None = None, startup_s: flo
         tags[RUN.parent] = cfg.tracking.parent_run
     name = run_name(cfg)
     with store.cell_run(cfg.tracking.uri, cfg.tracking.experiment, name, start_time=started_at,
-                        spool_root=Path(cfg.tracking.spool)) as run:
+                        spool_root=Path(cfg.tracking.spool),
+                        claim=str(tags[RUN.config_hash]) if cfg.resume else None) as run:
         run.set_tags(tags)
         run.log_params(result_params(cfg))
         run.log_text(resolved_yaml, RUN.config_file)

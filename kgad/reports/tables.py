@@ -5,7 +5,8 @@ tags (task, algo, kg_prior, knowledge mechanisms, budget, swept parameter and va
 logged parameter that differs between cells sharing those tags (a hyperparameter search's
 ``algo.lr``, say; never the seed), one row per group with the mean and the sample standard
 deviation over its seeds. Runs that did not finish (FAILED, KILLED, still RUNNING) are counted
-beside, never averaged in. ``--readme`` rewrites the README between the experiment's markers
+beside, never averaged in; so are later FINISHED runs of a cell already counted (the same
+``config_hash``: a cell run twice is one replicate, shown as ``duplicate``). ``--readme`` rewrites the README between the experiment's markers
 (:func:`markers`). The last stdout line is JSON.
 
 ``--best`` instead prints one line, the Hydra overrides of the best row's varied parameters
@@ -129,8 +130,8 @@ def rows(uri: str, experiment: str, parent: str | None = None) -> list[Row]:
     out = []
     for key in sorted(groups):
         runs = groups[key]
-        done = [r for r in runs if r.info.status == "FINISHED"]
-        unfinished: dict[str, int] = {}
+        done, twins = first_of_each_cell([r for r in runs if r.info.status == "FINISHED"])
+        unfinished: dict[str, int] = {"duplicate": len(twins)} if twins else {}
         for r in runs:
             if r.info.status != "FINISHED":
                 unfinished[r.info.status] = unfinished.get(r.info.status, 0) + 1
@@ -143,6 +144,21 @@ def rows(uri: str, experiment: str, parent: str | None = None) -> list[Row]:
             unfinished=unfinished,
         ))
     return out
+
+
+def first_of_each_cell(finished: list) -> tuple[list, list]:
+    """The FINISHED runs split into the first of each cell (``config_hash``: the same design,
+    learner, budget, seed, graph and code) and the later duplicates: a cell run twice is one
+    replicate, not two seeds."""
+    first: dict[str, Any] = {}
+    twins = []
+    for run in sorted(finished, key=lambda r: (r.info.end_time or 0, r.info.run_id)):
+        cell = run.data.tags.get(RUN.config_hash) or run.info.run_id
+        if cell in first:
+            twins.append(run)
+        else:
+            first[cell] = run
+    return list(first.values()), twins
 
 
 def _metric(metrics: dict[str, float], name: str) -> float | None:

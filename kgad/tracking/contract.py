@@ -45,6 +45,7 @@ class RunContract:
     pid: str = "kgad.pid"  #: the cell's process id there
     heartbeat: str = "kgad.heartbeat"  #: epoch seconds of the cell's last heartbeat (renewed while it runs)
     reaped: str = "kgad.reaped"  #: why the reaper ended the run KILLED (its cell was dead)
+    claim: str = "kgad.claim"  #: ms since the epoch when the run claimed its cell (the earlier claim runs it)
     # metrics
     objective: str = "eval/avg_reward"  #: the evaluation reward per episode, its grasps summed (the sweepers' objective)
     success_rate: str = "eval/success_rate"

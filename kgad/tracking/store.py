@@ -330,14 +330,47 @@ def finished_run(uri: str, experiment: str, config_hash: str) -> Run | None:
     return found[0] if found else None
 
 
+class Claimed(RuntimeError):
+    """Another live cell already runs this cell (the same config_hash): this one yields to it."""
+
+    def __init__(self, twin: Run) -> None:
+        self.twin = twin
+        super().__init__(f"run {twin.info.run_id} ({twin.info.run_name}) is running this cell already "
+                         f"(the same {RUN.config_hash}, claimed first)")
+
+
+#: Seconds a claim waits before it looks for rivals: a rival that took its claim time first but had
+#: not yet reached the store is seen then.
+CLAIM_SETTLE_S = 1.0
+
+
+def _claim(client: MlflowClient, exp_id: str, run: Run, config_hash: str) -> None:
+    """Keep ``run``'s claim on its cell, or delete it and raise :class:`Claimed` if a live run of
+    the same ``config_hash`` claimed it first (its claim time, then its run id, is smaller): two
+    sweeps of one grid on one store split the cells instead of running each twice."""
+    from kgad.tracking.liveness import stale_reason
+
+    time.sleep(CLAIM_SETTLE_S)
+    mine = (int(run.data.tags[RUN.claim]), run.info.run_id)
+    found = client.search_runs([exp_id], filter_string=f"tags.{RUN.config_hash} = '{config_hash}' and "
+                               "attributes.status = 'RUNNING'", max_results=1000)
+    rivals = sorted(((int(r.data.tags.get(RUN.claim, r.info.start_time)), r.info.run_id), r) for r in found
+                    if r.info.run_id != run.info.run_id and stale_reason(r) is None)
+    if rivals and rivals[0][0] < mine:
+        client.delete_run(run.info.run_id)
+        raise Claimed(rivals[0][1])
+
+
 @contextmanager
 def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = None,
-             spool_root: Path | None = None) -> Iterator[CellRun]:
+             spool_root: Path | None = None, claim: str | None = None) -> Iterator[CellRun]:
     """Open one MLflow run (its start ``start_time``, ms since the epoch, if given: when the cell
     began, before the store was opened); end it FINISHED, KILLED on SIGTERM or SIGINT
     (:class:`Interrupted`, re-raised), or FAILED with the error recorded (re-raised). Its temporary
     artifact folder is removed at the end. A store that stops answering (:class:`StoreGone`): the
-    rest, its end included, goes to a spool folder under ``spool_root`` (default ``./kgad-spool``)."""
+    rest, its end included, goes to a spool folder under ``spool_root`` (default ``./kgad-spool``).
+    ``claim``: the cell's config_hash, claimed on the store (:func:`_claim`; :class:`Claimed` if
+    another live run holds it)."""
     from mlflow.tracking.context.registry import resolve_tags
 
     client, exp_id = open_experiment(uri, experiment)
@@ -350,8 +383,11 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
     # fluent mlflow.start_run would set them
     from kgad.tracking.liveness import Heartbeat, identity_tags
 
+    claim_tags = {} if claim is None else {RUN.config_hash: claim, RUN.claim: str(int(time.time() * 1000))}
     run = client.create_run(exp_id, run_name=run_name, start_time=start_time, tags={**resolve_tags(),
-                                                                                      **identity_tags()})
+                                                                                      **identity_tags(), **claim_tags})
+    if claim is not None:
+        _claim(client, exp_id, run, claim)
     cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id, uri=uri, spool_root=spool_root)
     monitor = heart = None
     status = "FAILED"
