@@ -51,3 +51,33 @@ def test_the_run_contract_names_the_metrics_the_evaluation_logs():
     # every name of the contract is its own: no two fields share a tag, metric or file name
     names = list(vars(RUN).values())
     assert len(names) == len(set(names))
+
+
+def test_a_writer_waits_for_a_sqlite_store_locked_by_another_for_longer_than_sqlites_default(tmp_path):
+    """A store locked by another writer for a few seconds failed the cell ("database is locked")."""
+    import sqlite3
+    import threading
+    import time
+
+    from kgad.tracking import store
+
+    client, exp = store.open_experiment(f"sqlite:///{tmp_path}/m.db", "x")
+    run = client.create_run(exp)
+    locked = threading.Event()
+
+    def hold() -> None:
+        con = sqlite3.connect(tmp_path / "m.db", isolation_level=None)
+        con.execute("BEGIN EXCLUSIVE")
+        locked.set()
+        time.sleep(6.5)  # Python's sqlite3 gives up after 5 s
+        con.execute("COMMIT")
+        con.close()
+
+    holder = threading.Thread(target=hold)
+    holder.start()
+    locked.wait()
+    tic = time.monotonic()
+    client.set_tag(run.info.run_id, "written", "after the lock")
+    assert time.monotonic() - tic > 5.0  # it waited, and did not fail
+    holder.join()
+    assert client.get_run(run.info.run_id).data.tags["written"] == "after the lock"

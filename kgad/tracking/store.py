@@ -303,12 +303,37 @@ def artifact_root(uri: str, experiment: str) -> str | None:
     return (path.resolve().parent / f"{path.stem}-artifacts" / safe).as_uri()
 
 
+#: Seconds a SQLite writer waits for another writer's lock before "database is locked" (Python's
+#: sqlite3 waits 5 s): a store busy with another sweep's writes for a while delays a cell, not fails it.
+SQLITE_BUSY_TIMEOUT_S = 120.0
+
+
+def wait_for_sqlite_locks() -> None:
+    """Every SQLite connection SQLAlchemy opens in this process waits up to
+    :data:`SQLITE_BUSY_TIMEOUT_S` for a lock (``PRAGMA busy_timeout``); idempotent. MLflow's engine
+    takes no connect arguments, so this is an engine-connect listener."""
+    from sqlalchemy import event
+    from sqlalchemy.engine import Engine
+
+    if event.contains(Engine, "connect", _busy_timeout):
+        return
+    event.listen(Engine, "connect", _busy_timeout)
+
+
+def _busy_timeout(dbapi_connection: Any, connection_record: Any) -> None:
+    import sqlite3
+
+    if isinstance(dbapi_connection, sqlite3.Connection):
+        dbapi_connection.execute(f"PRAGMA busy_timeout = {int(SQLITE_BUSY_TIMEOUT_S * 1000)}")
+
+
 def open_experiment(uri: str, experiment: str) -> tuple[MlflowClient, str]:
     """A client of the store and the id of ``experiment``, creating both if need be, race-free
     among the processes of one machine (:func:`store_lock`) and, on a server, among machines."""
     from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
+    wait_for_sqlite_locks()
     with store_lock(uri):
         client = MlflowClient(tracking_uri=uri)
         found = client.get_experiment_by_name(experiment)  # the first access creates the schema
