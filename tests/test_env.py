@@ -359,3 +359,19 @@ def test_kg_prior_on_and_off_evaluate_the_same_design_in_the_same_env():
     finally:
         for env in envs.values():
             env.close()
+
+
+@pytest.mark.parametrize("arm", ["kuka", "floating"])
+def test_a_scene_leaves_no_file_in_the_temporary_folder(arm, tmp_path, monkeypatch):
+    """Every process that built a scene left a kgad_object_* folder behind (90 after an afternoon)."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    env = make("gear", arm=arm)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    env.reset(seed=1)  # the object is spawned again
+    assert not list(tmp_path.iterdir())  # while it runs: nothing a SIGKILL would leave
+    env.close()
+    assert not list(tmp_path.iterdir())

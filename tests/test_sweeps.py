@@ -202,6 +202,9 @@ def test_a_killed_cell_is_told_from_a_live_one_and_reaped(tmp_path):
     runs = {r.info.run_id: r for r in all_runs(tmp_path)}
     assert runs[victim.info.run_id].info.status == "KILLED"
     assert "is gone" in runs[victim.info.run_id].data.tags[RUN.reaped]
+    from kgad.tracking.store import artifact_scratch
+
+    assert not artifact_scratch(victim.info.run_id).exists()  # the killed cell's scratch folder is removed
     assert [r.info.status for r in runs.values() if r.info.run_id != victim.info.run_id] == ["RUNNING"]
     live.kill()
     live.wait()

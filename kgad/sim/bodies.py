@@ -7,9 +7,6 @@ from __future__ import annotations
 
 import functools
 import math
-import os
-import shutil
-import tempfile
 
 from kgad.facts import ObjectSpec
 from kgad.sim.client import Sim, pybullet
@@ -27,7 +24,7 @@ __all__ = ["SceneObject", "add_table"]
 
 class SceneObject:
     """The graspable object built from an :class:`ObjectSpec` via its generated URDF
-    (:func:`kgad.sim.objects.object_urdf`, written once to a private temporary folder); the body
+    (:func:`kgad.sim.objects.object_urdf`, loaded from its text: no file outlives a load); the body
     is re-loaded on every :meth:`spawn` so no contact state carries over between episodes.
     Cylinders (the cylinder shape, the gear's root) are loaded as implicit cylinders, not meshes."""
 
@@ -35,10 +32,7 @@ class SceneObject:
         self.sim = sim
         self.spec = spec
         self.name = name
-        self._dir = tempfile.mkdtemp(prefix="kgad_object_")
-        self.urdf_path = os.path.join(self._dir, f"{spec.shape}.urdf")
-        with open(self.urdf_path, "w") as f:
-            f.write(object_urdf(spec))
+        self.urdf = object_urdf(spec)  #: its URDF text, loaded afresh by each spawn (no file kept)
         #: height of the centre above the table top when resting
         self.rest_z = TABLE_TOP + 0.5 * spec.size[2]
         self.uid = -1
@@ -52,8 +46,8 @@ class SceneObject:
         c = self.sim.client
         self.sim.remove(self.name)
         orn = c.getQuaternionFromEuler([0.0, 0.0, yaw])
-        uid = c.loadURDF(
-            self.urdf_path,
+        uid = self.sim.load_urdf_text(
+            self.urdf, f"kgad_object_{self.spec.shape}_",
             basePosition=[x, y, self.rest_z + 1e-4],
             baseOrientation=orn,
             flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_IMPLICIT_CYLINDER,
@@ -91,9 +85,6 @@ class SceneObject:
     def collision_shapes(self) -> int:
         """Number of collision shapes of the loaded body."""
         return len(self.sim.client.getCollisionShapeData(self.uid, -1))
-
-    def __del__(self) -> None:
-        shutil.rmtree(getattr(self, "_dir", ""), ignore_errors=True)
 
 
 def add_table(sim: Sim, name: str = "table") -> int:

@@ -12,8 +12,10 @@ import contextlib
 import functools
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -109,6 +111,17 @@ class Sim:
         self._step_simulation = functools.partial(pybullet.stepSimulation, physicsClientId=self.id)
 
     # -- bodies ---------------------------------------------------------------------------------
+    def load_urdf_text(self, text: str, prefix: str, **kwargs: Any) -> int:
+        """Load a body from URDF ``text``: written to a temporary file only while PyBullet reads it,
+        so no file outlives the call, whatever ends the process later."""
+        fd, path = tempfile.mkstemp(prefix=prefix, suffix=".urdf")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+            return int(self.client.loadURDF(path, **kwargs))
+        finally:
+            os.unlink(path)
+
     def add(self, name: str, body: int) -> int:
         self.bodies[name] = body
         return body

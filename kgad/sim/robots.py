@@ -35,8 +35,6 @@ from __future__ import annotations
 
 import functools
 import math
-import os
-import tempfile
 
 import numpy as np
 
@@ -66,17 +64,6 @@ NULL_SPACE_GAIN = 0.1
 HOLD_SPEED = 1.0
 
 __all__ = ["ARMS", "FloatingGripper", "KukaArm", "make_robot"]
-
-
-def _load_urdf_text(sim: Sim, text: str, prefix: str, **kwargs) -> int:
-    """Write ``text`` to a temporary file, load it, delete the file."""
-    fd, path = tempfile.mkstemp(prefix=prefix, suffix=".urdf")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        return int(sim.client.loadURDF(path, flags=pybullet.URDF_USE_INERTIA_FROM_FILE, **kwargs))
-    finally:
-        os.unlink(path)
 
 
 class _Robot:
@@ -281,7 +268,7 @@ class KukaArm(_Robot):
     ) -> None:
         super().__init__(sim, design, facts)
         c = sim.client
-        uid = _load_urdf_text(sim, robot_urdf(design, facts.pad_thickness, visuals=visuals), "kgad_robot_", basePosition=[0, 0, 0], useFixedBase=True)
+        uid = sim.load_urdf_text(robot_urdf(design, facts.pad_thickness, visuals=visuals), "kgad_robot_", flags=pybullet.URDF_USE_INERTIA_FROM_FILE, basePosition=[0, 0, 0], useFixedBase=True)
         self.uid = sim.add(name, uid)
         self._setup_gripper()
         self.arm_joints: list[int] = []
@@ -431,7 +418,7 @@ class FloatingGripper(_Robot):
         self._tcp_from_com = g["tcp_z"] - g["palm_cz"]
         orn = frames.down(0.0)
         base = self._com_position(start)
-        uid = _load_urdf_text(sim, gripper_urdf(design, facts.pad_thickness), "kgad_gripper_", basePosition=list(base), baseOrientation=list(orn))
+        uid = sim.load_urdf_text(gripper_urdf(design, facts.pad_thickness), "kgad_gripper_", flags=pybullet.URDF_USE_INERTIA_FROM_FILE, basePosition=list(base), baseOrientation=list(orn))
         self.uid = sim.add(name, uid)
         self._setup_gripper()
         c = sim.client

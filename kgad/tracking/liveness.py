@@ -5,7 +5,8 @@ ever. So every cell's run carries its host and process id and a heartbeat tag (e
 that the cell renews every :data:`HEARTBEAT_S` seconds from a thread (:class:`Heartbeat`). A
 RUNNING run is *stale* (:func:`stale_reason`) when its process is gone on this host, or its
 heartbeat is older than ``stale_after`` seconds (default :data:`STALE_AFTER_S`), or it never had
-one and started that long ago. :func:`reap` ends stale runs KILLED with a tag saying why; every
+one and started that long ago. :func:`reap` ends stale runs KILLED with a tag saying why (and
+removes their cells' scratch folders on this host); every
 sweep start reaps its experiment, and ``python -m kgad.tracking reap`` reaps on demand. Tables
 count FINISHED runs only, so a stale run is never a result.
 """
@@ -100,10 +101,16 @@ def reap(uri: str, experiments: list[str] | None = None, stale_after: float = ST
         return []
     found = client.search_runs(ids, filter_string="attributes.status = 'RUNNING'", max_results=50_000)
     reaped = [(run, why) for run in found if (why := stale_reason(run, stale_after)) is not None]
+    import shutil
+
+    from kgad.tracking.store import artifact_scratch
+
     for run, why in reaped if not dry_run else []:
         message = f"Stale: ended KILLED by the reaper at {time.strftime('%Y-%m-%d %H:%M:%S')}: {why}"
         with contextlib.suppress(Exception):  # one run that cannot be ended does not stop the others
             client.set_tag(run.info.run_id, RUN.reaped, why)
             client.set_tag(run.info.run_id, RUN.error, message)
             client.set_terminated(run.info.run_id, "KILLED")
+        if run.data.tags.get(RUN.host) == socket.gethostname():  # the dead cell's scratch folder
+            shutil.rmtree(artifact_scratch(run.info.run_id), ignore_errors=True)
     return reaped

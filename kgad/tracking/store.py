@@ -46,6 +46,12 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return out
 
 
+def artifact_scratch(run_id: str) -> Path:
+    """The temporary folder where the cell of run ``run_id`` writes its artifacts before logging
+    them (removed at the run's end; by :func:`kgad.tracking.liveness.reap` after a kill -9)."""
+    return Path(tempfile.gettempdir()) / f"kgad-artifacts-{run_id}"
+
+
 class StoreGone(RuntimeError):
     """The tracking store stopped answering mid-cell (a server that died, after MLflow's bounded
     retries: kgad.tracking.uri.bound_http_retries). What the cell could not write is in its spool
@@ -413,7 +419,10 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
                                                                                       **identity_tags(), **claim_tags})
     if claim is not None:
         _claim(client, exp_id, run, claim)
-    cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id, uri=uri, spool_root=spool_root)
+    scratch = artifact_scratch(run.info.run_id)  # named by the run: the reaper removes it if the cell is killed
+    scratch.mkdir(parents=True, exist_ok=True)
+    cell = CellRun(client=client, run_id=run.info.run_id, experiment_id=exp_id, _artifact_dir=scratch, uri=uri,
+                   spool_root=spool_root)
     monitor = heart = None
     status = "FAILED"
     with signals_interrupt() as hold:
