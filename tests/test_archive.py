@@ -149,3 +149,48 @@ def test_a_later_import_nests_new_cells_under_the_parent_imported_before(source,
     exp = client.get_experiment_by_name("mechanisms").experiment_id
     runs = {r.info.run_name: r for r in client.search_runs([exp])}
     assert runs["cell-2"].data.tags[RUN.parent] == runs["sweep"].info.run_id
+
+
+def test_an_import_is_all_or_nothing_and_names_the_bad_line(source, tmp_path):
+    """A bundle whose last record was malformed left the parent and earlier children imported."""
+    bundle = tmp_path / "mechanisms.jsonl"
+    write_bundle(export_runs(source, "mechanisms"), bundle)
+    lines = bundle.read_text().splitlines()
+    last = json.loads(lines[-1])
+    last["metrics"] = {"eval/success_rate": [[0, "soon", 1.0]]}  # JSON, but no history MLflow can take
+    bundle.write_text("\n".join([*lines[:-1], json.dumps(last)]) + "\n")
+    target = f"sqlite:///{tmp_path}/b.db"
+    with pytest.raises(SystemExit, match=rf"mechanisms.jsonl:{len(lines)} is no run record \(metric "
+                                         r"'eval/success_rate'.s history is not a list of \[step, timestamp, value\]"):
+        main(["import", str(bundle), "--tracking-uri", target])
+    exp = MlflowClient(target).get_experiment_by_name("mechanisms")
+    assert exp is None or not MlflowClient(target).search_runs([exp.experiment_id])
+
+
+def test_a_failure_mid_import_deletes_the_runs_it_made(source, tmp_path, monkeypatch):
+    records = export_runs(source, "mechanisms")
+    target = f"sqlite:///{tmp_path}/b.db"
+    calls = []
+    real = MlflowClient.set_terminated
+
+    def fail_on_the_third(self, run_id, *args, **kwargs):
+        calls.append(run_id)
+        if len(calls) == 3:
+            raise RuntimeError("the store went away")
+        return real(self, run_id, *args, **kwargs)
+
+    monkeypatch.setattr(MlflowClient, "set_terminated", fail_on_the_third)
+    with pytest.raises(RuntimeError, match="went away"):
+        import_runs(records, target, "mechanisms")
+    exp = MlflowClient(target).get_experiment_by_name("mechanisms")
+    assert not MlflowClient(target).search_runs([exp.experiment_id])  # not the two made before the failure
+
+
+@pytest.mark.parametrize(("content", "message"), [(b"\x89PNG\r\n\x1a\n\x00\xff", "not UTF-8 text"),
+                                                  (b"", "holds no run record"), (b"\n\n", "holds no run record")])
+def test_a_binary_or_empty_file_is_refused_and_creates_no_experiment(tmp_path, content, message):
+    bad = tmp_path / "bad.jsonl"
+    bad.write_bytes(content)
+    with pytest.raises(SystemExit, match=message):
+        main(["import", str(bad), "--tracking-uri", f"sqlite:///{tmp_path}/d.db"])
+    assert not (tmp_path / "d.db").exists()

@@ -27,6 +27,7 @@ The last stdout line is JSON (what was written or imported).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import tempfile
@@ -123,27 +124,69 @@ def write_bundle(records: list[dict[str, Any]], path: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
+#: The run statuses a record may hold.
+STATUSES = ("RUNNING", "SCHEDULED", "FINISHED", "FAILED", "KILLED")
+
+
+def record_problem(record: object) -> str | None:
+    """What makes ``record`` no run record an import can recreate whole, or None: every field
+    checked before the first run is written, so a bad line fails the import, not half of it."""
+    if not isinstance(record, dict):
+        return "not a JSON object"
+    missing = [k for k in ("run_id", "status", "tags", "params", "metrics") if k not in record]
+    if missing:
+        return f"missing {', '.join(missing)}"
+    if not isinstance(record["run_id"], str) or not record["run_id"]:
+        return "run_id is not a run id"
+    if record["status"] not in STATUSES:
+        return f"status {record['status']!r} is none of {', '.join(STATUSES)}"
+    for key in ("tags", "params", "artifacts"):
+        value = record.get(key, {})
+        if not isinstance(value, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in value.items()):
+            return f"{key} is not a mapping of text to text"
+    metrics = record["metrics"]
+    if not isinstance(metrics, dict):
+        return "metrics is not a mapping of a name to its history"
+    for name, history in metrics.items():
+        if not isinstance(history, list) or not all(
+                isinstance(p, list) and len(p) == 3 and all(isinstance(x, int | float) and not isinstance(x, bool)
+                                                            for x in p) for p in history):
+            return f"metric {name!r}'s history is not a list of [step, timestamp, value]"
+    for key in ("start_time", "end_time"):
+        if record.get(key) is not None and not isinstance(record[key], int):
+            return f"{key} is not a time in ms"
+    return None
+
+
 def read_bundle(path: Path) -> list[dict[str, Any]]:
-    """The records of a bundle; a line that is no run record is refused with its number."""
+    """The records of a bundle; a file that is not a text bundle, holds no record, or a line that
+    is no whole run record (:func:`record_problem`) is refused with its line number."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise SystemExit(f"kgad.tracking.archive: {path} is not a bundle (not UTF-8 text: one JSON run record "
+                         "a line, as `export` writes)") from None
     records = []
-    for number, line in enumerate(path.read_text().splitlines(), 1):
+    for number, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
         try:
             record = json.loads(line)
         except json.JSONDecodeError as err:
-            raise SystemExit(f"kgad.tracking.archive: {path}:{number} is not JSON ({err})") from None
-        missing = [k for k in ("run_id", "status", "tags", "params", "metrics") if k not in record]
-        if missing:
-            raise SystemExit(f"kgad.tracking.archive: {path}:{number} is no run record (missing {', '.join(missing)})")
+            raise SystemExit(f"kgad.tracking.archive: {path}:{number} is not JSON ({err}); nothing was imported") \
+                from None
+        if (problem := record_problem(record)) is not None:
+            raise SystemExit(f"kgad.tracking.archive: {path}:{number} is no run record ({problem}); nothing was "
+                             "imported")
         records.append(record)
+    if not records:
+        raise SystemExit(f"kgad.tracking.archive: {path} holds no run record; nothing was imported")
     return records
 
 
 def import_runs(records: list[dict[str, Any]], uri: str, experiment: str) -> dict[str, int]:
     """Recreate the records as runs of ``experiment`` in ``uri``; those already there are skipped.
     Parents are created before their children, so a sweep's cells nest under it again."""
-    from mlflow.entities import Metric, Param
 
     client, exp_id = open_experiment(uri, experiment)
     new_id: dict[str, str] = {}  # an original run id -> the id of that run in this store
@@ -153,37 +196,53 @@ def import_runs(records: list[dict[str, Any]], uri: str, experiment: str) -> dic
             new_id[r.data.tags[ARCHIVED_ID]] = r.info.run_id
     ordered = sorted(records, key=lambda r: RUN.parent in r["tags"])  # parents (no parent tag) first
     added = skipped = 0
-    for record in ordered:
-        if record["run_id"] in new_id:
-            skipped += 1
-            continue
-        tags = dict(record["tags"])
-        if RUN.parent in tags:
-            tags[RUN.parent] = new_id.get(tags[RUN.parent], tags[RUN.parent])
-        tags.pop("mlflow.runName", None)
-        run = client.create_run(exp_id, start_time=record.get("start_time"), tags=tags,
-                                run_name=record.get("run_name"))
-        run_id = run.info.run_id
-        try:
-            params = [Param(k, v) for k, v in record["params"].items()]
-            for i in range(0, len(params), 100):
-                client.log_batch(run_id, params=params[i : i + 100])
-            points = [Metric(key, value, timestamp, step)
-                      for key, history in record["metrics"].items() for step, timestamp, value in history]
-            for i in range(0, len(points), _BATCH):
-                client.log_batch(run_id, metrics=points[i : i + _BATCH])
-            for path, text in record.get("artifacts", {}).items():
-                client.log_text(run_id, text, path)
-            if record.get("artifacts_left_out"):
-                client.log_text(run_id, json.dumps(sorted(record["artifacts_left_out"])), LEFT_OUT_FILE)
-            client.set_tag(run_id, ARCHIVED_ID, record["run_id"])  # last: a half-made run is no copy
-            client.set_terminated(run_id, record["status"], end_time=record.get("end_time"))
-        except BaseException:
-            client.delete_run(run_id)
-            raise
-        new_id[record["run_id"]] = run_id
-        added += 1
+    made: list[str] = []  # all or nothing: a failure deletes the runs this import made
+    try:
+        for record in ordered:
+            added, skipped = _import_one(client, exp_id, record, new_id, made, added, skipped)
+    except BaseException:
+        for run_id in made:
+            with contextlib.suppress(Exception):
+                client.delete_run(run_id)
+        raise
     return {"added": added, "skipped": skipped}
+
+
+def _import_one(client: Any, exp_id: str, record: dict[str, Any], new_id: dict[str, str], made: list[str],
+                added: int, skipped: int) -> tuple[int, int]:
+    """Recreate one record as a run (or skip it if already there); its id joins ``made``. Returns
+    the counts of runs added and skipped so far."""
+    from mlflow.entities import Metric, Param
+
+    if record["run_id"] in new_id:
+        return added, skipped + 1
+    tags = dict(record["tags"])
+    if RUN.parent in tags:
+        tags[RUN.parent] = new_id.get(tags[RUN.parent], tags[RUN.parent])
+    tags.pop("mlflow.runName", None)
+    run = client.create_run(exp_id, start_time=record.get("start_time"), tags=tags,
+                            run_name=record.get("run_name"))
+    run_id = run.info.run_id
+    made.append(run_id)
+    try:
+        params = [Param(k, v) for k, v in record["params"].items()]
+        for i in range(0, len(params), 100):
+            client.log_batch(run_id, params=params[i : i + 100])
+        points = [Metric(key, value, timestamp, step)
+                  for key, history in record["metrics"].items() for step, timestamp, value in history]
+        for i in range(0, len(points), _BATCH):
+            client.log_batch(run_id, metrics=points[i : i + _BATCH])
+        for path, text in record.get("artifacts", {}).items():
+            client.log_text(run_id, text, path)
+        if record.get("artifacts_left_out"):
+            client.log_text(run_id, json.dumps(sorted(record["artifacts_left_out"])), LEFT_OUT_FILE)
+        client.set_tag(run_id, ARCHIVED_ID, record["run_id"])  # last: a half-made run is no copy
+        client.set_terminated(run_id, record["status"], end_time=record.get("end_time"))
+    except BaseException:
+        client.delete_run(run_id)
+        raise
+    new_id[record["run_id"]] = run_id
+    return added + 1, skipped
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -221,9 +280,10 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         raise SystemExit(f"kgad.tracking.archive: no bundle file {', '.join(missing)}")
     result = {}
-    for bundle in args.bundle:
+    bundles = {bundle: read_bundle(bundle) for bundle in args.bundle}  # every line checked before any run is made
+    for bundle, records in bundles.items():
         experiment = args.experiment or bundle.stem
-        result[experiment] = import_runs(read_bundle(bundle), args.tracking_uri, experiment)
+        result[experiment] = import_runs(records, args.tracking_uri, experiment)
         print(f"{bundle}: {result[experiment]['added']} runs added, {result[experiment]['skipped']} already there",
               file=sys.stderr)
     print(json.dumps(result))
