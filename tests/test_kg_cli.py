@@ -283,6 +283,17 @@ def test_update_from_mlflow(graph_dir, tmp_path, capsys):
     code, _, err = run_cli(capsys, "--from-mlflow", "nope", "--tracking-uri", uri, "--graph", str(graph_dir), cli=writeback)
     assert code == 1 and "no MLflow experiment 'nope'" in err and "sweep" in err
 
+    # the same runs archived and imported under another experiment name: the same experience, not a
+    # second node naming the copies' ids
+    from kgad.tracking.archive import export_runs, import_runs
+
+    other = f"sqlite:///{tmp_path}/other.db"
+    import_runs(export_runs(uri, "sweep"), other, "sweep_copy")
+    code, report, _ = run_cli(capsys, "--from-mlflow", "sweep_copy", "--tracking-uri", other, "--graph",
+                              str(graph_dir), cli=writeback)
+    assert code == 0 and report["added"] == [] and len(report["unchanged"]) == 1, report
+    assert sorted(report["unchanged"][0]["runs"]) == sorted([ids[(0.07, 0)], ids[(0.07, 1)]])
+
 
 def test_unsound_sweeps_are_refused_with_their_reason():
     # two values compared only

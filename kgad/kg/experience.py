@@ -6,8 +6,9 @@ the graph's hash when the runs were made, experiment, the date, the reward's mea
 (standard deviation over those runs), and how many values and runs the sweep compared.
 
 Writing is atomic and idempotent. The node's IRI is a digest of what it was derived from (the
-experiment, the group and every run id of the group), so writing the same runs again finds the
-node already there and adds nothing; new runs make a new node, and the old one stays as history.
+group and every run id of the group, an imported copy's by its original run: not the experiment's
+name), so writing the same runs again, from any store or experiment they were imported into, finds
+the node already there and adds nothing; new runs make a new node, and the old one stays as history.
 The new triples are appended to ``experience.ttl`` in the graph's folder (or to the graph file
 itself) through a temporary file that is parsed and SHACL-validated together with the rest of the
 graph before it atomically replaces the target: a crash or an invalid result leaves the graph as

@@ -148,9 +148,9 @@ def optima(
         best_value = max(by_value, key=lambda v: (_mean([r.reward for r in by_value[v]]), -v))
         best = by_value[best_value]
         rewards = [r.reward for r in best]
-        digest = hashlib.sha256(
-            json.dumps([experiment, *map(str, key), [r.run_id for r in group]]).encode()
-        ).hexdigest()
+        # what the node derives from: the group and its (original) runs, not the experiment's name, so
+        # the same runs imported under another name find their node already there
+        digest = hashlib.sha256(json.dumps([*map(str, key), [r.run_id for r in group]]).encode()).hexdigest()
         out.append(
             Experience(
                 task=task,

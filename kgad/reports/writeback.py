@@ -58,7 +58,7 @@ def _record(run: Any) -> RunRecord | None:
     except ValueError:
         return None
     return RunRecord(
-        run_id=run.info.run_id,
+        run_id=tags.get(RUN.archived_id, run.info.run_id),  # an imported copy is named by its original run
         task=params.get("task.object") or tags.get(RUN.task, ""),
         parameter=tags[RUN.parameter],
         algorithm=tags[RUN.algo],
