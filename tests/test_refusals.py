@@ -34,6 +34,7 @@ from kgad.pipeline.resolve import DesignError
     ("tracking.uri=http://127.0.0.1:9", r"tracking.uri='http://127.0.0.1:9' is not allowed: no MLflow tracking "
                                         r"server answers there"),
     ("tracking.uri=mlruns", r"tracking.uri='mlruns' is not allowed: MLflow 3 refuses a plain folder"),
+    ("tracking.uri=foo://bar", r"tracking.uri='foo://bar' is not allowed: MLflow has no store of scheme 'foo'"),
     # the learner's values: each failed inside torch after seconds, or trained to FINISHED on nonsense
     ("algo.lr=-1", r"algo.lr=-1.0 is not allowed: it must be in \(0, 1\]"),
     ("algo.minibatch_size=0", r"algo.minibatch_size=0 is not allowed: it must be an integer >= 1"),
@@ -164,3 +165,14 @@ def test_update_from_a_store_that_does_not_exist_is_refused_and_creates_nothing(
     err = capsys.readouterr().err
     assert f"--tracking-uri='sqlite:///{typo}' is not allowed: {typo} does not exist" in err
     assert not typo.exists()
+
+
+def test_a_reader_refuses_an_empty_store_file_and_leaves_it_empty(tmp_path, capsys):
+    """kgad.tables on a 0-byte file migrated it into a 1 MB store."""
+    from kgad.reports.tables import main
+
+    empty = tmp_path / "m.db"
+    empty.touch()
+    with pytest.raises(SystemExit, match=r"m.db is empty \(no store to read"):
+        main(["--tracking-uri", f"sqlite:///{empty}", "--experiment", "x"])
+    assert empty.stat().st_size == 0

@@ -108,6 +108,12 @@ def cell_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables",
     if uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).is_file():
         raise SystemExit(f"{tool}: --tracking-uri {uri} names no SQLite file (nothing to read; "
                          f"the cells write to tracking.uri, default {DEFAULT_URI})")
+    from kgad.tracking.uri import StoreError, check_tracking_uri
+
+    try:  # a reader writes nothing: an empty or foreign file is refused, not migrated into a store
+        check_tracking_uri(uri, key="--tracking-uri", create=False)
+    except StoreError as err:
+        raise SystemExit(f"{tool}: {err}") from None
     client = MlflowClient(tracking_uri=uri)
     found = client.get_experiment_by_name(experiment)
     if found is None:

@@ -28,6 +28,10 @@ def healthy(uri: str, timeout: float = 2.0) -> bool:
         return False
 
 
+#: The URI schemes of the stores MLflow opens itself (SQLAlchemy databases; a driver may follow a
+#: ``+``, e.g. postgresql+psycopg2://); http and https are servers.
+DATABASE_SCHEMES: tuple[str, ...] = ("sqlite", "postgresql", "mysql", "mssql")
+
 #: The first bytes of every SQLite database file.
 SQLITE_HEADER = b"SQLite format 3\x00"
 
@@ -46,14 +50,26 @@ def check_tracking_uri(uri: str, key: str = "tracking.uri", create: bool = True)
     if "://" not in uri or uri.startswith("file:"):
         raise _refuse(key, uri, "MLflow 3 refuses a plain folder (its file store): use sqlite:///<file>.db "
                                 "or a tracking server, http://<host>:<port>")
+    scheme = uri.split("://", 1)[0].split("+", 1)[0]
+    if scheme not in DATABASE_SCHEMES:
+        raise _refuse(key, uri, f"MLflow has no store of scheme {scheme!r}: use sqlite:///<file>.db, a tracking "
+                                f"server (http://, https://) or a database ({', '.join(DATABASE_SCHEMES[1:])}://)")
     if not uri.startswith("sqlite:///"):
         return
     path = Path(uri.removeprefix("sqlite:///"))
     if path.is_file():
-        with path.open("rb") as fh:
-            head = fh.read(len(SQLITE_HEADER))
+        try:
+            with path.open("rb") as fh:
+                head = fh.read(len(SQLITE_HEADER))
+        except OSError as err:
+            raise _refuse(key, uri, f"{path} cannot be read ({err.strerror})") from None
         if head and head != SQLITE_HEADER:
             raise _refuse(key, uri, f"{path} is not a SQLite database (an MLflow store is sqlite:///<file>.db)")
+        if not head and not create:
+            raise _refuse(key, uri, f"{path} is empty (no store to read; the cells create it)")
+        if create and not (os.access(path, os.W_OK) and os.access(path.parent, os.W_OK)):
+            raise _refuse(key, uri, f"{path} or its folder cannot be written (a cell writes its runs there, "
+                                    "and SQLite its journal beside it)")
         return
     if not create:
         raise _refuse(key, uri, f"{path} does not exist (no store to read)")
