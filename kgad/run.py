@@ -4,8 +4,8 @@ The composed config is typed here, once (:func:`kgad.pipeline.config.typed`, whi
 that cannot work); returns ``eval/avg_reward`` so Hydra sweepers can optimise it.
 
 Exit codes of a single cell: 0 done, 2 a bad command line (a config value refused before any work
-starts, or a design value outside its feasible range, whose MLflow run ends FAILED with the
-message), 1 a failure of the work, 128 + N stopped by signal N (SIGTERM, SIGINT: the run ends
+starts, or a design value outside its feasible range or a malformed knowledge graph, whose MLflow
+run ends FAILED with the message), 1 a failure of the work, 128 + N stopped by signal N (SIGTERM, SIGINT: the run ends
 KILLED). In a sweep (``-m``) a refused cell fails alone and the sweep goes on to the next; a
 signal stops the sweep. A cell that fails in a sweep fails alone (its run ends FAILED with the
 traceback; one line on stderr) and the sweep goes on; the sweep's parent run then ends FAILED,
@@ -40,6 +40,7 @@ def main(cfg: DictConfig) -> float:
     except ConfigError as err:
         refuse(err, sweep)
     from kgad.design import DesignError
+    from kgad.kg.graph import GraphError
     from kgad.pipeline.cell import run_cell
     from kgad.pipeline.identity import cell_identity, finished_twin
     from kgad.tracking.contract import RUN
@@ -52,7 +53,12 @@ def main(cfg: DictConfig) -> float:
     cell_cfg.resume = sweep if cell_cfg.resume is None else cell_cfg.resume
     if sweep:
         cell_cfg.tracking.parent_run = sweeps.parent_of(hydra_cfg.sweep.dir)
-    identity = cell_identity(cell_cfg)  # once: the graph's hash and the git commit are not free
+    try:
+        identity = cell_identity(cell_cfg)  # once: the graph's hash and the git commit are not free
+    except GraphError as err:  # an unreadable graph: refused before any run opens
+        if sweep:
+            return sweeps.cell_failed(int(hydra_cfg.job.num), err)
+        refuse(err, sweep)
     if cell_cfg.resume and (twin := finished_twin(cell_cfg, identity)) is not None:
         print(f"kgad.run: skipped: run {twin.info.run_id} of experiment '{cell_cfg.tracking.experiment}' already "
               f"FINISHED this cell (same config_hash; resume=false redoes it)", file=sys.stderr)
@@ -61,7 +67,7 @@ def main(cfg: DictConfig) -> float:
         return float(twin.data.metrics.get(RUN.objective, float("nan")))
     try:
         return run_cell(cell_cfg, identity, startup_s=None if sweep else process_age()).eval.avg_reward
-    except DesignError as err:
+    except (DesignError, GraphError) as err:  # a design out of range, a malformed graph: the run ended FAILED
         if sweep:
             return sweeps.cell_failed(int(hydra_cfg.job.num), err)
         refuse(err, sweep)

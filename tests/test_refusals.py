@@ -176,3 +176,20 @@ def test_a_reader_refuses_an_empty_store_file_and_leaves_it_empty(tmp_path, caps
     with pytest.raises(SystemExit, match=r"m.db is empty \(no store to read"):
         main(["--tracking-uri", f"sqlite:///{empty}", "--experiment", "x"])
     assert empty.stat().st_size == 0
+
+
+def test_a_malformed_graph_is_refused_in_one_line_with_exit_2_and_its_run_failed(tmp_path):
+    """A Turtle syntax error's message sat inside a 47-line traceback (exit 1)."""
+    bad = tmp_path / "bad.ttl"
+    bad.write_text("@prefix kgad: <https://example.org/kgad#> .\nkgad:a kgad:b\n")
+    store = tmp_path / "m.db"
+    proc = subprocess.run([sys.executable, "-m", "kgad.run", f"kg_prior.graph={bad}", "budget=smoke",
+                           "sim.arm=floating", "sim.gif=false", f"tracking.uri=sqlite:///{store}"],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr and "bad.ttl: line" in proc.stderr and "Turtle syntax error" in proc.stderr
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{store}")
+    (run,) = client.search_runs([client.get_experiment_by_name("kgad").experiment_id])
+    assert run.info.status == "FAILED" and "Turtle syntax error" in run.data.tags["error"]

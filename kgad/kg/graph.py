@@ -172,6 +172,8 @@ def _parse(files: list[Path]) -> KnowledgeGraph:
     for file in files:
         try:
             graph.parse(file, format="turtle")
+        except OSError as exc:
+            raise GraphError(f"{file}: the knowledge-graph file cannot be read ({exc.strerror})") from None
         except SyntaxError as exc:  # rdflib's BadSyntax is a SyntaxError
             line = getattr(exc, "lines", None)
             why = getattr(exc, "_why", None) or str(exc)
@@ -227,6 +229,8 @@ def check(graph: rdflib.Graph) -> None:
 
 def _turtle_files(path: Path) -> list[Path]:
     if path.is_dir():
+        if not os.access(path, os.R_OK | os.X_OK):
+            raise GraphError(f"{path}: the knowledge-graph folder cannot be read (permission denied)")
         files = sorted(path.glob("*.ttl"))
         if not files:
             raise GraphError(f"{path}: folder holds no *.ttl file")
@@ -260,7 +264,10 @@ def graph_digest(path: str | os.PathLike[str] | None = None) -> str:
     resolved = DEFAULT_PATH if path is None else Path(path).resolve()
     h = hashlib.sha256()
     for file in _turtle_files(resolved):
-        h.update(file.name.encode() + b"\0" + file.read_bytes() + b"\0")
+        try:
+            h.update(file.name.encode() + b"\0" + file.read_bytes() + b"\0")
+        except OSError as exc:
+            raise GraphError(f"{file}: the knowledge-graph file cannot be read ({exc.strerror})") from None
     return h.hexdigest()[:16]
 
 
