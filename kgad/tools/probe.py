@@ -31,13 +31,14 @@ PROBE_STEPS = 200
 
 def probe(overrides: list[str]) -> dict[str, Any]:
     """Run the scripted grasp for the config given by ``overrides``; return the report."""
+    from kgad.pipeline.config import compose_config
+
+    cfg = compose_config(f"budget.max_episode_steps={PROBE_STEPS}", *overrides)  # a bad override: refused first
     from kgad.envs.reward import DESIGN_TERMS, TASK_TERMS
     from kgad.envs.scripted import ScriptedGrasp
-    from kgad.pipeline.config import compose_config
     from kgad.pipeline.envs import EVAL, grasp_env_factory, grasp_strategy_of
     from kgad.pipeline.resolve import resolve_cell, violations
 
-    cfg = compose_config(f"budget.max_episode_steps={PROBE_STEPS}", *overrides)
     res = resolve_cell(cfg, strict=False)
     env = grasp_env_factory(cfg, res, EVAL)()
     try:
@@ -90,8 +91,10 @@ def main(argv: list[str]) -> int:
         with stdout_to_stderr():
             report = probe(argv)
     except Exception as err:  # noqa: BLE001 - a CLI: name the problem, exit non-zero
-        cause = f" ({err.__cause__})" if err.__cause__ else ""
-        print(f"kgad.tools.probe: {type(err).__name__}: {err}{cause}", file=sys.stderr)
+        from kgad.pipeline.config import composition_error
+
+        cause = f" ({err.__cause__})" if err.__cause__ and str(err.__cause__) not in str(err) else ""
+        print(f"kgad.tools.probe: {type(err).__name__}: {composition_error(err)}{cause}", file=sys.stderr)
         return 2
     print(json.dumps(report, sort_keys=True, allow_nan=False), flush=True)
     return 0
