@@ -14,7 +14,7 @@ ENTRY_POINTS = [
     "kgad.run", "kgad.replay", "kgad.tools.probe", "kgad.tools.boundaries", "kgad.tools.choices",
     "kgad.tools.bench.cell", "kgad.tools.bench.learners", "kgad.tools.bench.sweep", "kgad.kg",
     "kgad.extract", "kgad.reports.tables", "kgad.reports.curves", "kgad.reports.writeback",
-    "kgad.tracking.archive", "kgad.tracking.server",
+    "kgad.tracking.archive", "kgad.tracking.server", "kgad.tracking",
 ]
 
 
