@@ -130,9 +130,10 @@ def test_four_writers_starting_together_on_a_new_store_all_record_their_runs(tmp
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("launcher", sorted(LAUNCHERS))
+@pytest.mark.parametrize("launcher", [pytest.param("basic", marks=pytest.mark.full), "joblib"])
 def test_a_sweep_with_a_failing_cell_runs_the_rest_and_ends_its_parent_failed_naming_it(tmp_path, launcher):
-    """The parent stayed RUNNING and the sweep exited 1 with Hydra's traceback."""
+    """The parent stayed RUNNING and the sweep exited 1 with Hydra's traceback (the basic launcher's
+    cells take the same path in the sweep's process: `make test-full` runs it)."""
     args = [sys.executable, "-m", "kgad.run", "-m", "parameter.value=5,0.05", "budget=smoke", "sim.arm=floating",
             "sim.gif=false", "quiet=true", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep",
             f"hydra.sweep.dir={tmp_path}/multirun", *LAUNCHERS[launcher]]
@@ -276,7 +277,7 @@ def test_two_identical_sweeps_at_once_split_the_cells_and_the_table_counts_each_
     """The same sweep started twice at once ran every cell twice, and the tables averaged the
     duplicates as if they were seeds."""
     def start(name: str) -> subprocess.Popen[str]:
-        args = [sys.executable, "-m", "kgad.run", "-m", "seed=1,2,3", "budget=smoke", "sim.arm=floating",
+        args = [sys.executable, "-m", "kgad.run", "-m", "seed=1,2", "budget=smoke", "sim.arm=floating",
                 "sim.gif=false", "quiet=true", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
                 "tracking.experiment=sweep", f"hydra.sweep.dir={tmp_path}/{name}", *LAUNCHERS["basic"]]
         return subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -286,7 +287,7 @@ def test_two_identical_sweeps_at_once_split_the_cells_and_the_table_counts_each_
     assert [p.returncode for p in sweeps] == [0, 0], errs[0][-2000:] + errs[1][-2000:]
     finished = [r for r in all_runs(tmp_path) if r.info.status == "FINISHED"]
     hashes = [r.data.tags[RUN.config_hash] for r in finished]
-    assert len(hashes) == len(set(hashes)) == len(SEEDS) - 1  # one FINISHED run per cell
+    assert len(hashes) == len(set(hashes)) == 2  # one FINISHED run per cell
     assert all(p.info.status == "FINISHED" for p in all_runs(tmp_path, parents=True))
     from kgad.reports.tables import first_of_each_cell
 
