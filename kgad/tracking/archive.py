@@ -72,6 +72,12 @@ def export_runs(uri: str, experiment: str, running: bool = False) -> list[dict[s
     store = sqlite_path(uri)
     if store is not None and not store.is_file():
         raise SystemExit(f"kgad.tracking.archive: --tracking-uri {uri} names no SQLite file (nothing to export)")
+    from kgad.tracking.uri import StoreError, check_tracking_uri
+
+    try:  # an export writes nothing to the store: an empty or foreign file is refused, not migrated
+        check_tracking_uri(uri, key="--tracking-uri", create=False)
+    except StoreError as err:
+        raise SystemExit(f"kgad.tracking.archive: {err}") from None
     client = MlflowClient(tracking_uri=uri)
     found = client.get_experiment_by_name(experiment)
     if found is None:
