@@ -55,8 +55,10 @@ def all_runs(tmp_path: Path, parents: bool = False) -> list:
     return [r for r in found if (RUN.sweep in r.data.tags) == parents]
 
 
+# The basic launcher's case (100 s, the cells in the sweep's own process) runs in `make test-full`:
+# the suite's budget; joblib's, where the signal must reach worker processes, runs in `make test`.
 @pytest.mark.slow
-@pytest.mark.parametrize("launcher", sorted(LAUNCHERS))
+@pytest.mark.parametrize("launcher", [pytest.param("basic", marks=pytest.mark.full), "joblib"])
 def test_a_sweep_stopped_by_sigterm_mid_cell_resumes_without_repeating_its_finished_cells(tmp_path, launcher):
     proc = sweep(tmp_path, launcher)
     deadline = time.monotonic() + 300
