@@ -27,7 +27,7 @@ from kgad.envs.reward import RewardConfig
 from kgad.envs.skill import SkillRanges
 from kgad.envs.success import SuccessConfig
 from kgad.envs.task import AREA, LIFT_HEIGHT, MAX_EPISODE_STEPS, MOVE_DISTANCE, TaskThresholds
-from kgad.tracking.uri import DEFAULT_URI, check_tracking_uri
+from kgad.tracking.uri import DEFAULT_SPOOL, DEFAULT_URI, check_tracking_uri
 
 #: The repository's ``conf/`` folder, found from the package so ``python -m kgad.run`` works anywhere.
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
@@ -200,7 +200,7 @@ class TrackingConfig:
     parent_run: str | None = None
     #: where a cell spools what it could not write if the store stops answering mid-cell (a
     #: folder per run, replayable: python -m kgad.tracking replay DIR); relative to the working folder.
-    spool: str = "kgad-spool"
+    spool: str = DEFAULT_SPOOL
 
 
 @dataclass

@@ -113,7 +113,9 @@ class CellRun:
         self._spool(record)
 
     def _open_spool(self) -> None:
-        root = self.spool_root if self.spool_root is not None else Path("kgad-spool")
+        from kgad.tracking.uri import DEFAULT_SPOOL
+
+        root = self.spool_root if self.spool_root is not None else Path(DEFAULT_SPOOL)
         self.spool = (root / self.run_id).resolve()
         (self.spool / "files").mkdir(parents=True, exist_ok=True)
         (self.spool / "store.json").write_text(json.dumps({"uri": self.uri, "run_id": self.run_id}) + "\n")

@@ -9,6 +9,8 @@ from pathlib import Path
 
 #: The project's tracking store: a SQLite file in the folder the command runs in.
 DEFAULT_URI = "sqlite:///mlflow.db"
+#: Where a cell spools what a store that stopped answering could not take (kgad.tracking.store.StoreGone).
+DEFAULT_SPOOL = "kgad-spool"
 
 
 class StoreError(ValueError):
