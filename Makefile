@@ -64,11 +64,15 @@ bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers
 
 RESULTS := docs/results.md
 TABLES := ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms skill_learners
+CURVES := skill_arms skill_learners
+# runs of another experiment that a table shows beside its own (kgad.reports.tables --also): PPO's
+# skill_arms cells at skill_learners' task and budget, not run twice
+ALSO_skill_learners := --also skill_arms
 
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the tables of docs/results.md from its runs (kgad.reports.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.tracking.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi
-	for e in $(TABLES); do $(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $$e --readme $(RESULTS) --figure experiments/figures/$$e.png --missing-ok || exit 1; done
-	$(PY) -m kgad.reports.curves --tracking-uri $(TRACKING_URI) --experiment skill_arms --readme $(RESULTS) --figure experiments/figures/skill_arms_curves.png --missing-ok
+	$(foreach e,$(TABLES),$(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment $(e) $(ALSO_$(e)) --readme $(RESULTS) --figure experiments/figures/$(e).png --missing-ok &&) true
+	$(foreach e,$(CURVES),$(PY) -m kgad.reports.curves --tracking-uri $(TRACKING_URI) --experiment $(e) $(ALSO_$(e)) --readme $(RESULTS) --figure experiments/figures/$(e)_curves.png --missing-ok &&) true
 
 ppo-baseline: $(STAMP)  ## plain PPO on the cube at the best setting of experiment=ppo_search (read from its runs in $(TRACKING_URI)), 3 seeds x budget=paper,long
 	$(PY) -m kgad.run experiment=ppo_baseline tracking.uri=$(TRACKING_URI) $$($(PY) -m kgad.reports.tables --tracking-uri $(TRACKING_URI) --experiment ppo_search --best)

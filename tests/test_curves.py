@@ -27,10 +27,10 @@ def test_area_is_the_mean_value_over_the_span_and_the_ci_is_students_t():
 
 
 def _log(uri: str, prior: str, seed: int, points: list[tuple[int, float, float]], base: float | None = None,
-         params: dict[str, str] | None = None) -> None:
-    with store.cell_run(uri, "arms", f"gear-{prior}-s{seed}") as run:
+         params: dict[str, str] | None = None, algo: str = "ppo") -> None:
+    with store.cell_run(uri, "arms", f"gear-{algo}-{prior}-s{seed}") as run:
         run.log_params({"seed": str(seed), **(params or {})})
-        run.set_tags({RUN.task: "gear", RUN.algo: "ppo", RUN.kg_prior: prior, RUN.budget: "screen",
+        run.set_tags({RUN.task: "gear", RUN.algo: algo, RUN.kg_prior: prior, RUN.budget: "screen",
                       RUN.seed: seed, RUN.mechanisms: "none" if prior == "off" else "bounds"})
         run.log_series([(RUN.success_rate, s, step) for step, s, _ in points]
                        + [(RUN.grasp_reward, r, step) for step, _, r in points])
@@ -54,7 +54,7 @@ def test_arms_are_read_from_the_store_and_the_on_arm_reaches_the_off_arms_final_
     (speedup,) = curves.knowledge_speedups(table)
     assert speedup["off_final_reward"] == 14.0 and speedup["on_reaches_at"] == 2000 and speedup["ratio"] == 0.5
     text = curves.markdown(table)
-    assert "| gear | off | screen | 1,2 | 0 ± 0% | 100.0 ± 0.0% |" in text and "| gear | screen | 14.00 | 2000 |" in text
+    assert "| gear | ppo | off | screen | 1,2 | 0 ± 0% | 100.0 ± 0.0% |" in text and "| gear | ppo | screen | 14.00 | 2000 |" in text
     png = curves.figure(table, tmp_path / "fig" / "curves.png", "test")
     assert png.stat().st_size > 10_000
 
@@ -70,11 +70,14 @@ def test_the_results_page_has_the_markers_make_reproduce_tables_writes_the_curve
 
     root = Path(__file__).resolve().parents[1]
     recipe = (root / "Makefile").read_text()
-    assert "kgad.reports.curves" in recipe and "--experiment skill_arms" in recipe
-    begin, end = curves.curve_markers("skill_arms")
+    (listed,) = [ln for ln in recipe.splitlines() if ln.startswith("CURVES :=")]
+    names = listed.split(":=", 1)[1].split()
+    assert "kgad.reports.curves" in recipe and "$(foreach e,$(CURVES)," in recipe and "skill_arms" in names
     page = (root / "docs" / "results.md").read_text()
     assert "--readme $(RESULTS)" in recipe and "RESULTS := docs/results.md" in recipe
-    assert begin in page and end in page and page.index(begin) < page.index(end)
+    for name in names:
+        begin, end = curves.curve_markers(name)
+        assert begin in page and end in page and page.index(begin) < page.index(end), name
 
 
 def test_cells_that_differ_in_a_setting_beyond_the_tags_are_separate_arms_not_seeds(tmp_path):
@@ -92,7 +95,22 @@ def test_cells_that_differ_in_a_setting_beyond_the_tags_are_separate_arms_not_se
     assert [a.stats()["final"][0] for a in table[:2]] == [1.0, 0.0]  # not averaged into 50%
     (speedup,) = curves.knowledge_speedups(table)  # the on arm pairs with the off arm of its setting
     assert speedup["off_final_reward"] == 6.0 and speedup["on_reaches_at"] == 0
-    assert "| task | kg_prior | budget | algo.normalize_advantage | seeds |" in curves.markdown(table)
+    assert "| task | algo | kg_prior | budget | algo.normalize_advantage | seeds |" in curves.markdown(table)
+
+
+def test_the_knowledge_speed_up_pairs_each_learners_on_arm_with_its_own_off_arm(tmp_path):
+    """Several learners in one study (experiment=skill_learners): SAC's on arm is measured against
+    SAC's off arm, not PPO's, and each learner has its own rows."""
+    uri = f"sqlite:///{tmp_path}/c.db"
+    _log(uri, "off", 1, [(0, 0.0, -5.0), (2000, 1.0, 14.0), (4000, 1.0, 14.0)], algo="ppo")
+    _log(uri, "off", 1, [(0, 0.0, -5.0), (2000, 0.5, 5.0), (4000, 0.5, 6.0)], algo="sac")
+    _log(uri, "on", 1, [(0, 1.0, 10.0), (2000, 1.0, 12.0), (4000, 1.0, 14.5)], algo="ppo")
+    _log(uri, "on", 1, [(0, 1.0, 10.0), (2000, 1.0, 12.0), (4000, 1.0, 14.5)], algo="sac")
+    table = curves.arms(uri, "arms")
+    assert [(a.group[RUN.algo], a.group[RUN.kg_prior]) for a in table] == [
+        ("ppo", "off"), ("ppo", "on"), ("sac", "off"), ("sac", "on")]
+    speedups = {sp["algo"]: (sp["off_final_reward"], sp["on_reaches_at"]) for sp in curves.knowledge_speedups(table)}
+    assert speedups == {"ppo": (14.0, 4000), "sac": (6.0, 0)}
 
 
 def test_a_curve_without_its_untrained_point_reports_no_gain_or_area():
@@ -101,4 +119,4 @@ def test_a_curve_without_its_untrained_point_reports_no_gain_or_area():
     arm = curves.Arm({t: "" for t in curves.GROUP_TAGS} | {RUN.task: "gear", RUN.kg_prior: "off", RUN.budget: "screen"},
                      [curves.Curve("1", (2048, 4096), (1.0, 1.0), (14.2, 14.4))])
     row = curves.markdown([arm]).splitlines()[2]
-    assert row == "| gear | off | screen | 1 | - | 100.0% | - | - | 2048 | - |"
+    assert row == "| gear |  | off | screen | 1 | - | 100.0% | - | - | 2048 | - |"

@@ -223,3 +223,34 @@ def test_the_base_controllers_metric_names_follow_the_policys():
     assert RUN.base(RUN.grasp_reward) == "base/grasp_reward"
     with pytest.raises(ValueError, match="no evaluation metric"):
         RUN.base("train/frames")
+
+
+def test_also_puts_another_experiments_cells_at_the_same_task_and_budget_beside_and_counts_a_shared_cell_once(tmp_path):
+    """``--also``: PPO's cells of one study stand beside another study's learners at its task and
+    budget (not at other tasks or budgets); a cell in both (one config_hash) is one replicate."""
+    uri = f"sqlite:///{tmp_path}/t.db"
+    client = MlflowClient(tracking_uri=uri)
+    learners, arms = client.create_experiment("skill_learners"), client.create_experiment("skill_arms")
+
+    def cell(exp: str, task: str, algo: str, budget: str, seed: int, success: float) -> None:
+        run = client.create_run(exp, tags={"task": task, "algo": algo, "kg_prior": "off", "budget": budget,
+                                           "seed": str(seed), "config_hash": f"{task}-{algo}-{budget}-{seed}"})
+        client.log_metric(run.info.run_id, "eval/success_rate", success)
+        client.set_terminated(run.info.run_id, "FINISHED")
+
+    cell(learners, "egg", "sac", "screen", 1, 0.5)
+    cell(learners, "egg", "ppo", "screen", 1, 0.9)  # also run in skill_arms: the same cell
+    cell(arms, "egg", "ppo", "screen", 1, 0.9)
+    cell(arms, "egg", "ppo", "screen", 2, 0.7)
+    cell(arms, "egg", "ppo", "paper", 1, 1.0)  # another budget
+    cell(arms, "gear", "ppo", "screen", 1, 1.0)  # another task
+    alone = {r.group["algo"]: r.seeds for r in rows(uri, "skill_learners")}
+    assert alone == {"ppo": ["1"], "sac": ["1"]}
+    beside = {(r.group["task"], r.group["algo"], r.group["budget"]): r for r in rows(uri, "skill_learners", also=("skill_arms",))}
+    assert sorted(beside) == [("egg", "ppo", "screen"), ("egg", "sac", "screen")]
+    ppo = beside[("egg", "ppo", "screen")]
+    assert ppo.seeds == ["1", "2"] and ppo.unfinished == {"duplicate": 1}
+    assert ppo.mean["eval/success_rate"] == pytest.approx(0.8)
+    with pytest.raises(SystemExit, match="no experiment 'nope'"):
+        rows(uri, "skill_learners", also=("nope",))
+    mlflow.set_tracking_uri(None)

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from kgad.reports.readme import markers, write_between
-from kgad.reports.tables import GROUP_TAGS, cell_runs, setting_text, split_params, tag_text
+from kgad.reports.tables import GROUP_TAGS, setting_text, split_params, study_runs, tag_text
 from kgad.tracking.contract import RUN
 from kgad.tracking.uri import DEFAULT_URI
 
@@ -136,10 +136,11 @@ class Arm:
         return tuple(steps), tuple(map(float, success.mean(axis=0))), tuple(map(float, reward.mean(axis=0)))
 
 
-def arms(uri: str, experiment: str, parent: str | None = None) -> list[Arm]:
+def arms(uri: str, experiment: str, parent: str | None = None, also: tuple[str, ...] = ()) -> list[Arm]:
     """The experiment's arms (FINISHED cells with a learning curve; of the sweep run ``parent``'s
-    cells only, if given), sorted by their tags."""
-    client, runs = cell_runs(uri, experiment, "kgad.reports.curves", parent=parent)
+    cells only, if given; with the ``also`` experiments' runs beside, as the tables'), sorted by
+    their tags."""
+    client, runs = study_runs(uri, experiment, "kgad.reports.curves", parent=parent, also=also)
     split = split_params(runs)  # as the tables split: replicates share every setting but the seed
     groups: dict[tuple[str, ...], list[Curve]] = {}
     for run in runs:
@@ -175,7 +176,7 @@ def markdown(table: list[Arm]) -> str:
     (mean ± 95% half-width over seeds; no half-width for one seed); then each task's knowledge
     speed-up (the attempts at which kg_prior=on first reaches kg_prior=off's final reward)."""
     extra = list(table[0].settings) if table else []
-    head = ["task", "kg_prior", "budget", *extra, "seeds", "untrained success", "final success", "gain (points)",
+    head = ["task", "algo", "kg_prior", "budget", *extra, "seeds", "untrained success", "final success", "gain (points)",
             "prior alone", "converged at (attempts)", "mean success while learning"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for arm in table:
@@ -183,7 +184,7 @@ def markdown(table: list[Arm]) -> str:
         pct = {k: (v[0] * 100, None if v[1] is None else v[1] * 100) for k, v in s.items()
                if k in ("untrained", "final", "gain", "prior", "auc")}
         lines.append("| " + " | ".join([
-            arm.group[RUN.task], arm.group[RUN.kg_prior], arm.group[RUN.budget],
+            arm.group[RUN.task], arm.group[RUN.algo], arm.group[RUN.kg_prior], arm.group[RUN.budget],
             *(tag_text(arm.settings[k]) for k in extra), ",".join(c.seed for c in arm.curves), _cell(pct["untrained"], ".0f", "%"),
             _cell(pct["final"], ".1f", "%"), _cell(pct["gain"], ".0f"),
             _cell(pct["prior"], ".1f", "%") if "prior" in pct else "-",
@@ -191,33 +192,33 @@ def markdown(table: list[Arm]) -> str:
         ]) + " |")
     speedups = knowledge_speedups(table)
     if speedups:
-        lines += ["", "| task | budget | off's final grasp reward | on reaches it at (attempts) | off converged at "
-                  "(attempts) | ratio |", "|---|---|---|---|---|---|"]
+        lines += ["", "| task | algo | budget | off's final grasp reward | on reaches it at (attempts) | off converged at "
+                  "(attempts) | ratio |", "|---|---|---|---|---|---|---|"]
         for sp in speedups:
             reach = "never" if sp["on_reaches_at"] is None else f"{sp['on_reaches_at']:.0f}"
             ratio = "-" if sp["ratio"] is None else f"{sp['ratio']:.2f}"
-            lines.append(f"| {sp['task']} | {sp['budget']} | {sp['off_final_reward']:.2f} | {reach} | "
+            lines.append(f"| {sp['task']} | {sp['algo']} | {sp['budget']} | {sp['off_final_reward']:.2f} | {reach} | "
                          f"{sp['off_converged_at']:.0f} | {ratio} |")
     return "\n".join(lines)
 
 
 def knowledge_speedups(table: list[Arm]) -> list[dict[str, Any]]:
-    """Per task and budget with both arms (``kg_prior=off``, no mechanism, and ``kg_prior=on``; a
-    single mechanism's arm is neither): the off arm's final mean reward, the attempts at which the
-    on arm's mean reward first reaches it, the off arm's mean convergence, and their ratio. Arms
-    are paired only at the same settings beyond the tags (:attr:`Arm.settings`)."""
-    by = {(a.group[RUN.task], a.group[RUN.budget], a.group[RUN.kg_prior], a.group[RUN.mechanisms],
+    """Per task, learner and budget with both arms (``kg_prior=off``, no mechanism, and
+    ``kg_prior=on``; a single mechanism's arm is neither): the off arm's final mean reward, the
+    attempts at which the on arm's mean reward first reaches it, the off arm's mean convergence,
+    and their ratio. Arms are paired only at the same settings beyond the tags (:attr:`Arm.settings`)."""
+    by = {(a.group[RUN.task], a.group[RUN.algo], a.group[RUN.budget], a.group[RUN.kg_prior], a.group[RUN.mechanisms],
            *a.settings.values()): a for a in table}
     out = []
-    for (task, budget, prior, mechanisms, *settings), off in sorted(by.items()):
-        on = next((a for k, a in by.items() if k[:3] == (task, budget, "on") and list(k[4:]) == settings), None)
+    for (task, algo, budget, prior, mechanisms, *settings), off in sorted(by.items()):
+        on = next((a for k, a in by.items() if k[:4] == (task, algo, budget, "on") and list(k[5:]) == settings), None)
         if (prior, mechanisms) != ("off", "none") or on is None:
             continue
         _, _, off_reward = off.mean_curve()
         steps, _, on_reward = on.mean_curve()
         reach = first_reaching(steps, on_reward, off_reward[-1])
         converged = off.stats()["convergence"][0]
-        out.append({"task": task, "budget": budget, "off_final_reward": off_reward[-1], "on_reaches_at": reach,
+        out.append({"task": task, "algo": algo, "budget": budget, "off_final_reward": off_reward[-1], "on_reaches_at": reach,
                     "off_converged_at": converged,
                     "ratio": None if reach is None or converged == 0 else reach / converged})
     return out
@@ -236,7 +237,7 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
     for col, task in enumerate(tasks):
         for arm in (a for a in table if a.group[RUN.task] == task):
             extra = "".join(f", {setting_text(k, v)}" for k, v in arm.settings.items())
-            label = f"kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}{extra}, {len(arm.curves)} seed(s))"
+            label = f"{arm.group[RUN.algo]} kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}{extra}, {len(arm.curves)} seed(s))"
             for row, attr in ((0, "success"), (1, "reward")):
                 steps, ys = arm.at_shared_steps(attr)
                 mean = ys.mean(axis=0)
@@ -266,9 +267,11 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--figure", type=Path)
     parser.add_argument("--missing-ok", action="store_true",
                         help="an experiment the store lacks leaves the page and figure as they are (exit 0)")
+    parser.add_argument("--also", action="append", default=[], metavar="EXPERIMENT",
+                        help="add that experiment's runs at this one's tasks and budgets (repeatable), as the tables'")
     args = parser.parse_args(argv)
     try:
-        table = arms(args.tracking_uri, args.experiment)
+        table = arms(args.tracking_uri, args.experiment, also=tuple(args.also))
     except SystemExit as err:
         if not args.missing_ok:
             raise

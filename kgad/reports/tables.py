@@ -9,6 +9,9 @@ beside, never averaged in; so are later FINISHED runs of a cell already counted 
 ``config_hash``: a cell run twice is one replicate, shown as ``duplicate``). ``--readme`` rewrites the README between the experiment's markers
 (:func:`markers`). The last stdout line is JSON.
 
+``--also E`` adds experiment E's runs at the main experiment's tasks and budgets (PPO's
+``skill_arms`` cells beside ``skill_learners``' off-policy ones).
+
 ``--best`` instead prints one line, the Hydra overrides of the best row's varied parameters
 (ranked by :data:`RANKING`), so a search's winner is carried into the next experiment as measured,
 not typed: ``python -m kgad.run experiment=ppo_baseline $(python -m kgad.reports.tables --experiment
@@ -123,10 +126,26 @@ def cell_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables",
                     if RUN.sweep not in r.data.tags]
 
 
-def rows(uri: str, experiment: str, parent: str | None = None) -> list[Row]:
-    """The experiment's rows (of the sweep run ``parent``'s cells only, if given), sorted by their
-    group tags."""
-    _, found_runs = cell_runs(uri, experiment, parent=parent)
+#: The tags a run of an ``also`` experiment must share with a run of the main one to join its table.
+BESIDE_TAGS: tuple[str, ...] = (RUN.task, RUN.budget)
+
+
+def study_runs(uri: str, experiment: str, tool: str = "kgad.reports.tables", parent: str | None = None,
+               also: tuple[str, ...] = ()) -> tuple[Any, list]:
+    """:func:`cell_runs` of ``experiment``, and with ``also`` those experiments' cell runs at its
+    tasks and budgets (:data:`BESIDE_TAGS`): cells run for another study stand beside this one's
+    instead of being run again (a cell in both counts once: the same ``config_hash``)."""
+    client, found = cell_runs(uri, experiment, tool, parent=parent)
+    wanted = {tuple(r.data.tags.get(t, "") for t in BESIDE_TAGS) for r in found}
+    for other in also:
+        found += [r for r in cell_runs(uri, other, tool)[1] if tuple(r.data.tags.get(t, "") for t in BESIDE_TAGS) in wanted]
+    return client, found
+
+
+def rows(uri: str, experiment: str, parent: str | None = None, also: tuple[str, ...] = ()) -> list[Row]:
+    """The experiment's rows (of the sweep run ``parent``'s cells only, if given; with the runs of
+    the ``also`` experiments beside, :func:`study_runs`), sorted by their group tags."""
+    _, found_runs = study_runs(uri, experiment, parent=parent, also=also)
     split = split_params(found_runs)
     names = (*GROUP_TAGS, *split)
     groups: dict[tuple[str, ...], list] = {}
@@ -240,6 +259,9 @@ def main(argv: list[str]) -> int:
                         "with --readme the table's section shows it")
     parser.add_argument("--missing-ok", action="store_true",
                         help="an experiment the store lacks leaves its table as it is (exit 0) instead of failing")
+    parser.add_argument("--also", action="append", default=[], metavar="EXPERIMENT",
+                        help="add that experiment's runs at this one's tasks and budgets (repeatable): PPO's "
+                             "skill_arms cells beside skill_learners'")
     parser.add_argument("--best", action="store_true",
                         help="print only the Hydra overrides of the best row's varied parameters (ranked by "
                              "success, lift, then evaluation reward); the ranking goes to stderr")
@@ -253,7 +275,7 @@ def main(argv: list[str]) -> int:
         print(overrides(winner))
         return 0
     try:
-        table = rows(args.tracking_uri, args.experiment)
+        table = rows(args.tracking_uri, args.experiment, also=tuple(args.also))
     except SystemExit as err:
         if not args.missing_ok:
             raise
