@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
@@ -19,19 +18,13 @@ from pathlib import Path
 
 import pytest
 from mlflow.tracking import MlflowClient
-from test_sweeps import WRITER
+from test_sweeps import WRITER, free_port
 
 from kgad.tracking.contract import RUN
 from kgad.tracking.server import Server, ServerError, mlflow_command, pg_bindir, running
 
 #: these tests run many processes on the machine's cores: `make test` runs them alone, after the rest
 pytestmark = pytest.mark.serial
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def test_the_server_listens_on_this_machine_only_and_keeps_the_password_off_its_command_line(tmp_path):

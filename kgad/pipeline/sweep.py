@@ -192,13 +192,11 @@ def abandoned() -> None:
         client, parent, run = found
         _stop_cells(sweep_dir, uri, signal.SIGTERM, "its worker died or the launcher stopped (the sweep's main "
                                                      "process ended the run)")
-        children = client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}'",
-                                      max_results=50_000)
+        children = _children(client, run)
         total = int(run.data.tags.get(RUN.sweep_cells, "0"))
         done = sum(c.info.status == "FINISHED" for c in children)
         report = failure_report(children, total - done)
-        client.set_tag(parent, "mlflow.note.content", "The sweep's launcher stopped before its end. " + report)
-        client.set_terminated(parent, "FAILED")
+        _fail_parent(client, parent, "The sweep's launcher stopped before its end. " + report)
         print(f"sweep: the launcher stopped before the sweep's end (a worker process died?); its parent run ends "
               f"FAILED. {report}", file=sys.stderr, flush=True)
     except Exception as err:  # noqa: BLE001 - the launcher's own error is the one to exit with
@@ -351,8 +349,7 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
         return
     client, parent, run = found
     total = int(run.data.tags.get(RUN.sweep_cells, "0"))
-    children = client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{parent}'",
-                                  max_results=50_000)
+    children = _children(client, run)
     status = [c.info.status for c in children]
     ended = sum(s in ("FINISHED", "FAILED", "KILLED") for s in status)
     skipped = len({m.step for m in client.get_metric_history(parent, RUN.sweep_skipped)})
@@ -370,14 +367,25 @@ def progress(sweep_dir: str | Path, uri: str, final: bool) -> None:
     if final:
         if status.count("FINISHED"):
             log_figures(client, parent, uri, run.info.experiment_id)
-        ok = status.count("FINISHED") + skipped >= total
-        if not ok:
-            failed = failure_report(children, total - status.count("FINISHED") - skipped)
-            client.set_tag(parent, "mlflow.note.content", failed)
-            print(f"sweep: {failed}", file=sys.stderr, flush=True)
-        client.set_terminated(parent, "FINISHED" if ok else "FAILED")
-        if not ok:
-            sys.exit(1)  # a sweep with a failed cell fails; its parent says which, its cells' runs say why
+        if status.count("FINISHED") + skipped >= total:
+            client.set_terminated(parent, "FINISHED")
+            return
+        failed = failure_report(children, total - status.count("FINISHED") - skipped)
+        _fail_parent(client, parent, failed)
+        print(f"sweep: {failed}", file=sys.stderr, flush=True)
+        sys.exit(1)  # a sweep with a failed cell fails; its parent says which, its cells' runs say why
+
+
+def _children(client: Any, run: Any) -> list[Any]:
+    """The cell runs of the sweep whose parent run is ``run``."""
+    return client.search_runs([run.info.experiment_id], filter_string=f"tags.`{RUN.parent}` = '{run.info.run_id}'",
+                              max_results=50_000)
+
+
+def _fail_parent(client: Any, parent: str, report: str) -> None:
+    """End the sweep's parent run FAILED, its description ``report`` (what did not finish, and why)."""
+    client.set_tag(parent, "mlflow.note.content", report)
+    client.set_terminated(parent, "FAILED")
 
 
 def failure_report(children: list[Any], missing: int) -> str:

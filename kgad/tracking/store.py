@@ -20,7 +20,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -92,8 +92,8 @@ class CellRun:
     client: MlflowClient
     run_id: str
     experiment_id: str
+    _artifact_dir: Path  #: the run's scratch folder (kgad-artifacts-<run id>), removed at its end
     logging_time: float = 0.0
-    _artifact_dir: Path = field(default_factory=lambda: Path(tempfile.mkdtemp(prefix="kgad-artifacts-")))
     uri: str = ""  #: the store's URI (named in the spool)
     spool_root: Path | None = None  #: where a spool folder is made if the store stops answering
     spool: Path | None = None  #: the spool folder, once the store stopped answering
