@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 TRACKING_URI ?= sqlite:///mlflow.db
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test test-fast test-full lint typecheck ui server postgres bench bench-sweep reproduce-tables archive extract clean
+.PHONY: help install run test test-fast test-full lint typecheck ui server postgres bench bench-sweep reproduce-tables archive extract extract-seeds clean
 
 help:  ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -80,6 +80,11 @@ ppo-baseline: $(STAMP)  ## plain PPO on the cube at the best setting of experime
 extract: $(STAMP)  ## knowledge extraction: write the corpus's split files, train the entity and relation models (ours and the baselines), evaluate them on the test split into docs/extraction.md
 	$(PY) -m kgad.extract corpus
 	$(PY) -m kgad.extract train
+	$(PY) -m kgad.extract evaluate --table docs/extraction.md
+
+extract-seeds: $(STAMP)  ## the entity tagger and both relation models trained on 3 seeds (the defaults: each one's median seed by dev F1), then evaluated with the seeds' spread into docs/extraction.md
+	$(PY) -m kgad.extract corpus
+	$(PY) -m kgad.extract train --seeds 0,1,2 --only bert_crf,bilstm_att,bert
 	$(PY) -m kgad.extract evaluate --table docs/extraction.md
 
 archive: $(STAMP)  ## write the runs of the experiments of docs/results.md in $(TRACKING_URI) to experiments/runs/<experiment>.jsonl (kgad.tracking.archive; commit them)

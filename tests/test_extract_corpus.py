@@ -147,6 +147,8 @@ def test_the_shipped_corpus_is_large_varied_and_split_by_document(shipped):
     for split in SPLITS:  # every type and relation occurs in every split
         assert set(table[split]["entities"]) == set(ENTITY_TYPES), split
         assert set(RELATIONS) <= set(table[split]["relations"]), split
+    thin = {r: n for r in RELATIONS if (n := table["train"]["relations"][r]) < 100}
+    assert not thin, f"relations with fewer than 100 training pairs: {thin}"
 
 
 def test_the_committed_split_files_are_what_the_annotations_make(tmp_path):

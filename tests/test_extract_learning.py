@@ -1,5 +1,6 @@
 """Trained on our corpus's train split, reduced (few epochs), the paper's extractors beat the
-dictionary baselines on the test split; the CLI evaluates, predicts and builds with them."""
+dictionary baselines on the test split; the CLI evaluates (triples from text included), predicts
+and builds with them, and a triple below the calibrated threshold is not written."""
 
 from __future__ import annotations
 
@@ -35,6 +36,12 @@ def trained(tmp_path_factory):
     return root, models
 
 
+@pytest.fixture(scope="module")
+def evaluated(trained):
+    root, models = trained
+    return pipeline.evaluate(models, root / "ner" / "test.conll", root / "re" / "test.jsonl")
+
+
 def _type_pair_baseline(train: list[dict], test: list[dict]) -> list[str]:
     """The relations' dictionary baseline: the commonest relation of each (head type, tail type,
     order) in the training split."""
@@ -45,14 +52,25 @@ def _type_pair_baseline(train: list[dict], test: list[dict]) -> list[str]:
     return [counts[key(e)].most_common(1)[0][0] if key(e) in counts else "NONE" for e in test]
 
 
-def test_the_reduced_models_beat_the_dictionary_baselines_on_the_test_split(trained):
-    root, models = trained
-    result = pipeline.evaluate(models, root / "ner" / "test.conll", root / "re" / "test.jsonl")
+def test_the_reduced_models_beat_the_dictionary_baselines_on_the_test_split(trained, evaluated):
+    root, _ = trained
+    result = evaluated
     ours, gazetteer = result["ner"]["bert_crf"]["micro"]["f1"], result["ner"]["gazetteer"]["micro"]["f1"]
     assert ours > gazetteer + 0.03, (ours, gazetteer)
     train, test = read_relations(root / "re" / "train.jsonl"), read_relations(root / "re" / "test.jsonl")
     baseline = relation_scores([e["relation"] for e in test], _type_pair_baseline(train, test))["micro"]["f1"]
     assert result["re"]["bilstm_att"]["micro"]["f1"] > baseline + 0.05, (result["re"]["bilstm_att"]["micro"], baseline)
+
+
+def test_the_chains_triples_score_no_better_than_relations_on_gold_pairs_and_calibration_keeps_fewer(trained, evaluated):
+    root, _ = trained
+    result = evaluated
+    chain = result["triples"]["bilstm_att"]
+    # predicted entities can only lose pairs the gold ones give (a small margin: the chain is scored on triples)
+    assert 0.0 < chain["all"]["f1"] <= result["re"]["bilstm_att"]["micro"]["f1"] + 0.05, chain
+    assert chain["gold"] == sum(e["relation"] != "NONE" for e in read_relations(root / "re" / "test.jsonl"))
+    assert chain["calibrated"]["kept"] <= chain["all"]["kept"]
+    assert chain["calibrated"]["precision"] >= chain["all"]["precision"]
 
 
 def test_the_cli_evaluates_predicts_and_builds(trained, tmp_path, capsys):
@@ -65,6 +83,8 @@ def test_the_cli_evaluates_predicts_and_builds(trained, tmp_path, capsys):
     out = capsys.readouterr().out
     last = json.loads(out.strip().splitlines()[-1])
     assert set(last["ner"]) == {"precision", "recall", "f1"} and set(last["re"]) == {"precision", "recall", "f1"}
+    assert set(last["triples"]) == {"precision", "recall", "f1"} and set(last["baselines"]) == {"ner", "re"}
+    assert "| triples from text (exact match) |" in readme.read_text()
     assert "PARAMETER" in out and "micro" in out
     assert "| entities | BERT + CRF (ours, the paper's) |" in readme.read_text() and "OLD-TABLE" not in readme.read_text()
 
@@ -76,6 +96,29 @@ def test_the_cli_evaluates_predicts_and_builds(trained, tmp_path, capsys):
     sentences = root / "cleaned" / "handbook-gripper-control.txt"
     assert main(["build", "--models", str(models), "--graph", str(graph), str(sentences)]) == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert report["added"] > 10 and report["sentences"] > 20
+    assert report["added"] >= 1 and report["added"] + report["below_threshold"] > 10 and report["sentences"] > 20
     g = rdflib.Graph().parse(graph)
     assert len(list(g.subjects(rdflib.RDF.type, rdflib.URIRef("https://kgad.dev/ontology#ExtractionRun")))) == 1
+
+
+def test_a_triple_below_the_calibrated_threshold_is_not_written_by_build(trained, tmp_path, capsys):
+    """The same sentences built at the calibrated threshold and at one no relation reaches: the
+    second writes no triple and counts every relation as below it."""
+    from kgad.extract.endtoend import CALIBRATION, Calibration, load_calibration
+
+    root, models = trained
+    strict = tmp_path / "models"
+    shutil.copytree(models, strict)
+    cal = load_calibration(strict, "bert_crf", pipeline.RE_MODEL)
+    assert cal is not None and 0.0 < cal.threshold <= 1.0 and cal.dev_kept <= cal.dev_predicted
+    (strict / CALIBRATION).unlink()
+    Calibration(1.01, 1.0, 0.0, 0.0, 0, cal.dev_predicted, False, "bert_crf", pipeline.RE_MODEL).save(strict)
+    sentences = root / "cleaned" / "handbook-gripper-control.txt"
+    builds = {}
+    for name, folder in (("calibrated", models), ("strict", strict)):
+        assert main(["build", "--models", str(folder), "--graph", str(tmp_path / f"{name}.ttl"), str(sentences)]) == 0
+        builds[name] = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert builds["calibrated"]["added"] > 0 and builds["calibrated"]["threshold"] == cal.threshold
+    assert builds["strict"]["added"] == 0 and builds["strict"]["known"] == 0
+    # every relation the calibrated build kept is below the strict threshold, beside those it refused too
+    assert builds["strict"]["below_threshold"] >= builds["calibrated"]["below_threshold"] + builds["calibrated"]["added"]

@@ -2,9 +2,13 @@
 
 ``train`` fits, on ``corpora/ner/train.conll`` and ``corpora/re/train.jsonl`` (the dev files
 choose each neural model's best epoch): the entity taggers ``bert_crf`` (ours), ``bilstm_crf``
-and ``gazetteer``; the relation classifiers ``bilstm_att`` (ours), ``bilstm`` and ``features``.
-Each is saved in ``<models>/<name>/`` with ``manifest.json`` beside them (the configs, the data's
-hash, the dev scores, the times). Relations are classified on the gold entity pairs.
+and ``gazetteer``; the relation classifiers ``bilstm_att`` (the paper's), ``bert`` (a transformer
+with typed entity markers), ``bilstm`` and ``features``. Each is saved in ``<models>/<name>/``
+with ``manifest.json`` beside them (the configs, the data's hash, the dev scores, the times).
+Relations are trained and scored on the gold entity pairs; then, for ``bert_crf`` with each
+relation model of :data:`RE_MODELS`, the whole text-to-triple chain is run on the dev sentences
+and a confidence threshold calibrated for :data:`kgad.extract.endtoend.TARGET_PRECISION`
+(``calibration.json``). ``evaluate`` scores the same chain's triples on the test split.
 """
 
 from __future__ import annotations
@@ -17,14 +21,19 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from kgad.extract import ner, relations
+from kgad.extract import endtoend, ner, relations
 from kgad.extract.corpus import CORPORA, read_conll, read_relations
 from kgad.extract.metrics import entity_scores, relation_scores
 from kgad.extract.training import Progress
 
 MODELS = Path(__file__).resolve().parent.parent.parent / "models" / "extract"
+CALIBRATION_FILE = endtoend.CALIBRATION
 TAGGERS = ("bert_crf", "bilstm_crf", "gazetteer")  #: ours first
-CLASSIFIERS = ("bilstm_att", "bilstm", "features")  #: ours first
+CLASSIFIERS = ("bilstm_att", "bert", "bilstm", "features")  #: the two relation models, then the baselines
+#: The relation models a user chooses between (``--re-model``); the others are baselines.
+RE_MODELS = ("bilstm_att", "bert")
+#: The relation model of ``predict``, ``build`` and the evaluation's headline (``--re-model``'s default).
+RE_MODEL = "bilstm_att"
 
 
 @dataclass
@@ -35,20 +44,25 @@ class Plan:
     bilstm_crf: ner.TaggerConfig
     classifier: relations.RelationConfig
     plain: relations.RelationConfig
+    bert: relations.RelationConfig
 
     @classmethod
     def full(cls, encoder: str = "minilm", seed: int = 0) -> Plan:
+        # bert: one pass of the encoder per pair, so fewer epochs and NONE pairs than the BiLSTMs'
         return cls(ner.TaggerConfig(kind="bert_crf", encoder=encoder, epochs=10, seed=seed),
                    ner.TaggerConfig(kind="bilstm_crf", epochs=30, head_lr=3e-3, seed=seed),
                    relations.RelationConfig(kind="bilstm_att", seed=seed),
-                   relations.RelationConfig(kind="bilstm", seed=seed))
+                   relations.RelationConfig(kind="bilstm", seed=seed),
+                   relations.RelationConfig(kind="bert", encoder=encoder, epochs=3, batch=16, lr=5e-4, dropout=0.1,
+                                            none_ratio=3.0, seed=seed))
 
     @classmethod
     def reduced(cls, encoder: str = "minilm", seed: int = 0) -> Plan:
         """The test suite's: fewer epochs, the same models."""
         plan = cls.full(encoder, seed)
-        return cls(replace(plan.tagger, epochs=4, lr=1e-4), replace(plan.bilstm_crf, epochs=10),
-                   replace(plan.classifier, epochs=6), replace(plan.plain, epochs=6))
+        return cls(replace(plan.tagger, epochs=3, lr=1e-4), replace(plan.bilstm_crf, epochs=10),
+                   replace(plan.classifier, epochs=4), replace(plan.plain, epochs=4),
+                   replace(plan.bert, epochs=1, none_ratio=1.0))
 
 
 def data_hash(*files: Path) -> str:
@@ -115,7 +129,7 @@ def train(models: Path = MODELS, root: Path = CORPORA, plan: Plan | None = None,
             result = tagger.fit(tagged, tagged_dev, _ner_f1, Progress(f"train {name}", batches(len(tagged), cfg), quiet))
             record(name, tagger, tic, result, cfg)
     for name, rcfg in (("features", relations.RelationConfig(kind="features")), ("bilstm", plan.plain),
-                       ("bilstm_att", plan.classifier)):
+                       ("bilstm_att", plan.classifier), ("bert", plan.bert)):
         if name in only:
             tic = time.perf_counter()
             classifier = relations.build(rcfg, pairs)
@@ -123,7 +137,63 @@ def train(models: Path = MODELS, root: Path = CORPORA, plan: Plan | None = None,
             result = classifier.fit(pairs, pairs_dev, _re_f1, Progress(f"train {name}", total, quiet))
             record(name, classifier, tic, result, rcfg if name != "features" else None)
     (models / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    for re_model in RE_MODELS:  # the text-to-triple chain's threshold, on the dev sentences
+        if (models / TAGGERS[0]).is_dir() and (models / re_model).is_dir() and ({TAGGERS[0], re_model} & set(only)):
+            cal = calibrate_chain(models, tagged_dev, pairs_dev, TAGGERS[0], re_model)
+            manifest["models"][re_model]["calibration"] = asdict(cal)
+    (models / "manifest.json").write_text(json.dumps(manifest, indent=1))
     return manifest
+
+
+SEEDS_DIR = "seeds"  #: ``<models>/seeds/<seed>/``: each training seed's models (train_seeds)
+
+
+def train_seeds(models: Path, root: Path, seeds: tuple[int, ...], only: tuple[str, ...], encoder: str = "minilm",
+                quiet: bool = False, reduced: bool = False) -> dict[str, Any]:
+    """Train the models of ``only`` once per seed into ``<models>/seeds/<seed>/``; the default
+    models (``<models>/<name>/``) become each model's median seed by dev F1 (chosen on dev, never
+    on test), recorded in the manifest's ``seeds`` with every seed's dev F1; then the chain's
+    thresholds are calibrated for the defaults. ``evaluate`` reports the test spread over seeds."""
+    if len(seeds) < 1 or len(set(seeds)) != len(seeds):
+        raise SystemExit(f"kgad.extract: --seeds {','.join(map(str, seeds))} is not allowed: distinct seeds, at least one")
+    runs = {}
+    for seed in seeds:
+        plan = (Plan.reduced if reduced else Plan.full)(encoder, seed)
+        runs[seed] = train(models / SEEDS_DIR / str(seed), root, plan, only=only, quiet=quiet)
+    first = runs[seeds[0]]
+    manifest: dict[str, Any] = {k: first[k] for k in ("data", "train_sentences", "train_pairs")}
+    manifest["models"], manifest["seeds"] = {}, {}
+    for name in only:
+        by_dev = sorted(seeds, key=lambda s: (runs[s]["models"][name]["dev_f1"], s))
+        median = by_dev[(len(by_dev) - 1) // 2]
+        shutil.rmtree(models / name, ignore_errors=True)
+        shutil.copytree(models / SEEDS_DIR / str(median) / name, models / name)
+        manifest["models"][name] = {**runs[median]["models"][name], "seed": median}
+        manifest["models"][name].pop("calibration", None)
+        manifest["seeds"][name] = {"chosen": median, "dev_f1": {str(s): runs[s]["models"][name]["dev_f1"] for s in seeds},
+                                   "train_s": {str(s): runs[s]["models"][name]["train_s"] for s in seeds}}
+    (models / CALIBRATION_FILE).unlink(missing_ok=True)
+    tagged_dev, pairs_dev = read_conll(split_files(root, "dev")[0]), read_relations(split_files(root, "dev")[1])
+    for re_model in RE_MODELS:
+        if (models / TAGGERS[0]).is_dir() and (models / re_model).is_dir() and re_model in manifest["models"]:
+            manifest["models"][re_model]["calibration"] = asdict(
+                calibrate_chain(models, tagged_dev, pairs_dev, TAGGERS[0], re_model))
+    (models / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    return manifest
+
+
+def calibrate_chain(models: Path, tagged_dev: list, pairs_dev: list, tagger: str, classifier: str,
+                    target: float = endtoend.TARGET_PRECISION) -> endtoend.Calibration:
+    """The threshold of the saved ``tagger`` + ``classifier`` for ``target`` precision of the
+    triples they extract from the dev sentences; saved in ``models/calibration.json``."""
+    from kgad.extract.predict import Extractor
+
+    extractor = Extractor.load(models, tagger, classifier, calibrated=False)
+    found = endtoend.predicted_triples(extractor, [t for t, _ in tagged_dev])
+    cal = replace(endtoend.calibrate(found, endtoend.gold_triples(pairs_dev), target), tagger=tagger,
+                  classifier=classifier)
+    cal.save(models)
+    return cal
 
 
 def evaluate(models: Path, ner_data: Path, re_data: Path) -> dict[str, Any]:
@@ -141,8 +211,65 @@ def evaluate(models: Path, ner_data: Path, re_data: Path) -> dict[str, Any]:
     for name in CLASSIFIERS:
         if (models / name).is_dir():
             out["re"][name] = relation_scores([e["relation"] for e in pairs], relations.load(models / name).predict(pairs))
+    out["triples"] = triple_scores(models, tagged, pairs)
+    seeds = sorted((models / SEEDS_DIR).glob("*/manifest.json")) if (models / SEEDS_DIR).is_dir() else []
+    if seeds:
+        out["seeds"] = seed_spread([p.parent for p in seeds], tagged, pairs)
     if (models / "manifest.json").is_file():
         out["manifest"] = json.loads((models / "manifest.json").read_text())
     if not out["ner"] and not out["re"]:
         raise SystemExit(f"kgad.extract: {models} holds no trained model (run: python -m kgad.extract train)")
+    return out
+
+
+def triple_scores(models: Path, tagged: list, pairs: list) -> dict[str, Any]:
+    """Per relation model of :data:`RE_MODELS` saved beside ``bert_crf``: the exact-match P/R/F1
+    of the triples the chain extracts from the sentences of ``tagged``, against the related
+    pairs of ``pairs``, at no threshold (``all``) and at the calibrated one (``calibrated``, with
+    the threshold), and how many triples each keeps."""
+    from kgad.extract.predict import Extractor
+
+    gold = endtoend.gold_triples(pairs)
+    out: dict[str, Any] = {}
+    for classifier in RE_MODELS:
+        if not ((models / TAGGERS[0]).is_dir() and (models / classifier).is_dir()):
+            continue
+        extractor = Extractor.load(models, TAGGERS[0], classifier)
+        found = endtoend.predicted_triples(extractor, [t for t, _ in tagged])
+        cal = endtoend.load_calibration(models, TAGGERS[0], classifier)
+        entry: dict[str, Any] = {"all": {**endtoend.score(found, gold), "kept": len(found)}, "gold": sum(gold.values())}
+        if cal is not None:
+            entry["calibrated"] = {**endtoend.score(found, gold, cal.threshold), "threshold": cal.threshold,
+                                   "kept": sum(c >= cal.threshold for _, c in found),
+                                   "target_precision": cal.target_precision}
+        out[classifier] = entry
+    return out
+
+
+def seed_spread(folders: list[Path], tagged: list, pairs: list) -> dict[str, Any]:
+    """Per model trained in every seed folder: the test micro P/R/F1 of each seed, their mean and
+    sample standard deviation (the spread a single seed's number hides)."""
+    import numpy as np
+
+    per: dict[str, dict[str, list[float]]] = {}
+    seeds = []
+    for folder in folders:
+        seeds.append(folder.name)
+        for name in TAGGERS:
+            if (folder / name).is_dir():
+                micro = entity_scores([g for _, g in tagged], ner.load(folder / name).predict([t for t, _ in tagged]))["micro"]
+                for k in ("precision", "recall", "f1"):
+                    per.setdefault(name, {}).setdefault(k, []).append(micro[k])
+        for name in CLASSIFIERS:
+            if (folder / name).is_dir():
+                labels = relations.load(folder / name).predict(pairs)
+                micro = relation_scores([e["relation"] for e in pairs], labels)["micro"]
+                for k in ("precision", "recall", "f1"):
+                    per.setdefault(name, {}).setdefault(k, []).append(micro[k])
+    out: dict[str, Any] = {"seeds": seeds, "models": {}}
+    for name, values in per.items():
+        if len(values["f1"]) == len(folders):
+            out["models"][name] = {k: {"values": v, "mean": float(np.mean(v)),
+                                       "std": float(np.std(v, ddof=1)) if len(v) > 1 else 0.0}
+                                   for k, v in values.items()}
     return out

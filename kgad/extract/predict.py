@@ -1,7 +1,9 @@
 """Entities and relations of new text with the trained models.
 
 The text's sentences, their tokens, the tagger's spans, and the relation classifier over every
-ordered pair of a sentence's entities.
+ordered pair of a sentence's entities. A relation whose probability is below the extractor's
+threshold (the calibrated one of :mod:`kgad.extract.endtoend`, saved beside the models) is kept
+apart as uncertain, not among the sentence's relations.
 """
 
 from __future__ import annotations
@@ -32,9 +34,11 @@ class Relation:
     relation: str
     head: Entity
     tail: Entity
+    confidence: float = 1.0  #: the classifier's probability of the relation
 
     def as_dict(self) -> dict[str, Any]:
-        return {"relation": self.relation, "head": self.head.as_dict(), "tail": self.tail.as_dict()}
+        return {"relation": self.relation, "head": self.head.as_dict(), "tail": self.tail.as_dict(),
+                "confidence": round(self.confidence, 4)}
 
 
 @dataclass
@@ -45,10 +49,11 @@ class Extracted:
     tokens: list[str]
     entities: list[Entity] = field(default_factory=list)
     relations: list[Relation] = field(default_factory=list)
+    uncertain: list[Relation] = field(default_factory=list)  #: below the threshold: not kept
 
     def as_dict(self) -> dict[str, Any]:
         return {"text": self.text, "entities": [e.as_dict() for e in self.entities],
-                "relations": [r.as_dict() for r in self.relations]}
+                "relations": [r.as_dict() for r in self.relations], "uncertain": [r.as_dict() for r in self.uncertain]}
 
 
 def split(text: str) -> list[str]:
@@ -57,29 +62,54 @@ def split(text: str) -> list[str]:
 
 
 class Extractor:
-    """A trained tagger and relation classifier, applied sentence by sentence."""
+    """A trained tagger and relation classifier, applied sentence by sentence; relations below
+    ``threshold`` are uncertain."""
 
-    def __init__(self, tagger: Any, classifier: Any, info: dict[str, str] | None = None):
+    def __init__(self, tagger: Any, classifier: Any, info: dict[str, str] | None = None, threshold: float = 0.0):
         self.tagger, self.classifier = tagger, classifier
         self.info = info or {"tagger": tagger.kind, "classifier": classifier.kind}  #: what a graph's provenance names
+        self.threshold = threshold
 
     @classmethod
-    def load(cls, models: Path, tagger: str = "bert_crf", classifier: str = "bilstm_att") -> Extractor:
+    def load(cls, models: Path, tagger: str = "bert_crf", classifier: str | None = None,
+             calibrated: bool = True) -> Extractor:
+        """The saved models (the classifier: the default relation model, ``pipeline.RE_MODEL``);
+        with ``calibrated``, the threshold saved for this tagger and classifier (none: 0)."""
+        from kgad.extract.endtoend import load_calibration
+        from kgad.extract.pipeline import RE_MODEL
+
+        classifier = classifier or RE_MODEL
         manifest = models / "manifest.json"
         data = json.loads(manifest.read_text()).get("data", "") if manifest.is_file() else ""
-        return cls(ner.load(models / tagger), relations.load(models / classifier),
-                   {"tagger": tagger, "classifier": classifier, "data": data, "models": str(models)})
+        info = {"tagger": tagger, "classifier": classifier, "data": data, "models": str(models)}
+        cal = load_calibration(models, tagger, classifier) if calibrated else None
+        threshold = 0.0
+        if cal is not None:
+            threshold = cal.threshold
+            info["threshold"] = f"{cal.threshold:.6g}"
+        return cls(ner.load(models / tagger), relations.load(models / classifier), info, threshold)
 
     def extract(self, text: str) -> list[Extracted]:
-        found, offsets = [], []
-        for sentence in split(text):
-            pieces = tokenize(sentence)
-            found.append(Extracted(sentence, [t for t, _, _ in pieces]))
-            offsets.append([(a, b) for _, a, b in pieces])
+        """The entities and relations of each sentence of ``text``."""
+        sentences = split(text)
+        pieces = [tokenize(s) for s in sentences]
+        found = self.from_tokens([[t for t, _, _ in p] for p in pieces], texts=sentences,
+                                 offsets=[[(a, b) for _, a, b in p] for p in pieces])
+        return found
+
+    def from_tokens(self, sentences: list[list[str]], threshold: float | None = None, texts: list[str] | None = None,
+                    offsets: list[list[tuple[int, int]]] | None = None) -> list[Extracted]:
+        """The entities and relations of tokenized sentences (an entity's text: its tokens
+        joined, or its characters of ``texts`` at ``offsets``); ``threshold`` overrides the
+        extractor's."""
+        limit = self.threshold if threshold is None else threshold
+        found = [Extracted(texts[i] if texts else " ".join(tokens), tokens) for i, tokens in enumerate(sentences)]
         if not found:
             return []
-        for item, where, tags in zip(found, offsets, self.tagger.predict([f.tokens for f in found]), strict=True):
-            item.entities = [Entity(s, e, k, item.text[where[s][0]:where[e - 1][1]]) for s, e, k in ner.spans_of(tags)]
+        for i, (item, tags) in enumerate(zip(found, self.tagger.predict([f.tokens for f in found]), strict=True)):
+            for s, e, k in ner.spans_of(tags):
+                text = item.text[offsets[i][s][0]:offsets[i][e - 1][1]] if offsets else " ".join(item.tokens[s:e])
+                item.entities.append(Entity(s, e, k, text))
         pairs, owners = [], []
         for item in found:
             for head in item.entities:
@@ -89,8 +119,9 @@ class Extractor:
                                       "head": {"start": head.start, "end": head.end, "type": head.type},
                                       "tail": {"start": tail.start, "end": tail.end, "type": tail.type}})
                         owners.append((item, head, tail))
-        labels = self.classifier.predict(pairs) if pairs else []
-        for (item, head, tail), label in zip(owners, labels, strict=True):
+        labels = self.classifier.confidences(pairs) if pairs else []
+        for (item, head, tail), (label, confidence) in zip(owners, labels, strict=True):
             if label != NONE:
-                item.relations.append(Relation(label, head, tail))
+                found_relation = Relation(label, head, tail, confidence)
+                (item.relations if confidence >= limit else item.uncertain).append(found_relation)
         return found

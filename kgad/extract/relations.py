@@ -14,8 +14,15 @@ The input marks which pair is asked: typed markers around the head and the tail
   relation k; NONE is scored from the same words with s_g.
 - ``bilstm`` (a baseline): the same input and BiLSTM, the head's and tail's markers and a max
   pool over the sentence into a linear classifier: no attention, no gating.
+- ``bert`` (Zhou & Chen 2021's "improved baseline"): the packaged MiniLM BERT fine-tuned on the
+  sentence with typed entity markers in punctuation, ``@ * parameter * finger length @`` around
+  the head and ``# ^ structure ^ fingers #`` around the tail (words the vocabulary has, no new
+  tokens), the head's and the tail's opening markers' states into a two-layer classifier.
 - ``features`` (a baseline): a logistic regression over hand-made features (the two types, their
   order, the distance, the words between, the words around).
+
+Every classifier gives each pair's label and the probability it puts on it
+(:meth:`NeuralRelations.confidences`): what ``build``'s calibrated threshold is set on.
 """
 
 from __future__ import annotations
@@ -66,10 +73,12 @@ def marked(example: Example) -> tuple[list[str], int, int, list[int], list[int]]
 class RelationConfig:
     """How a relation classifier is built and trained (saved beside its weights)."""
 
-    kind: str = "bilstm_att"  #: bilstm_att (the paper's) | bilstm | features
+    kind: str = "bilstm_att"  #: bilstm_att (the paper's) | bilstm | bert | features
     epochs: int = 20
     batch: int = 32
-    lr: float = 2e-3
+    lr: float = 2e-3  #: the BiLSTMs' learning rate, and bert's classifier's
+    encoder: str = "minilm"  #: bert: minilm (the packaged weights) | tiny (random, tests)
+    encoder_lr: float = 5e-5  #: bert: the encoder's learning rate (linear warm-up over 10%, then decay to 0)
     word_dim: int = 100  #: word embedding size (randomly initialised, as the paper's)
     position_dim: int = 20
     max_distance: int = 30  #: positions beyond are clipped
@@ -176,20 +185,73 @@ class PlainBiLstm(nn.Module):
         return self.out(torch.cat([head, tail, pooled], dim=-1))
 
 
+def punct_marked(example: Example) -> tuple[list[str], int, int]:
+    """The words with Zhou & Chen's typed entity markers in punctuation around the head
+    (``@ * type * ... @``) and the tail (``# ^ type ^ ... #``), and where each opening marker is."""
+    head, tail = example["head"], example["tail"]
+    words: list[str] = []
+    at = {"h": 0, "t": 0}
+    for i, token in enumerate(example["tokens"]):
+        for side, span, mark, star in (("h", head, "@", "*"), ("t", tail, "#", "^")):
+            if i == span["start"]:
+                at[side] = len(words)
+                words += [mark, star, span["type"].lower(), star]
+        words.append(token)
+        for span, mark in ((head, "@"), (tail, "#")):
+            if i == span["end"] - 1:
+                words.append(mark)
+    return words, at["h"], at["t"]
+
+
+class MarkerBert(nn.Module):
+    """BERT over the marked sentence; the head's and the tail's opening markers' states, joined,
+    into a two-layer classifier of the 9 labels."""
+
+    def __init__(self, tokenizer: Any, encoder: Any, cfg: RelationConfig):
+        super().__init__()
+        self.tokenizer, self.cfg = tokenizer, cfg
+        self.encoder: Any = encoder  # a transformers BertModel
+        h = encoder.config.hidden_size
+        self.out = nn.Sequential(nn.Linear(2 * h, h), nn.ReLU(), nn.Dropout(cfg.dropout), nn.Linear(h, len(RELATION_LABELS)))
+
+    def forward(self, batch: list[Example]) -> torch.Tensor:
+        from kgad.extract.encoder import word_pieces
+
+        rows = [punct_marked(e) for e in batch]
+        pieces = word_pieces(self.tokenizer, [r[0] for r in rows])
+        hidden = self.encoder(**pieces.inputs).last_hidden_state  # (B, pieces, H)
+        index = torch.arange(len(rows))
+        head = hidden[index, pieces.first[index, torch.tensor([r[1] for r in rows])]]
+        tail = hidden[index, pieces.first[index, torch.tensor([r[2] for r in rows])]]
+        return self.out(torch.cat([head, tail], dim=-1))
+
+    def parameter_groups(self) -> list[dict]:
+        return [{"params": list(self.encoder.parameters()), "lr": self.cfg.encoder_lr},
+                {"params": list(self.out.parameters()), "lr": self.cfg.lr}]
+
+
+Net = AttentionGated | PlainBiLstm | MarkerBert
+
+
 class NeuralRelations:
     """A neural relation classifier with its training loop."""
 
-    def __init__(self, net: AttentionGated | PlainBiLstm):
+    def __init__(self, net: Net):
         self.net = net
         self.kind = net.cfg.kind
 
     @torch.no_grad()
-    def predict(self, examples: list[Example], batch: int = 128) -> list[str]:
+    def confidences(self, examples: list[Example], batch: int = 64) -> list[tuple[str, float]]:
+        """Each pair's label and the probability the classifier gives it."""
         self.net.eval()
-        out: list[str] = []
+        out: list[tuple[str, float]] = []
         for i in range(0, len(examples), batch):
-            out.extend(RELATION_LABELS[j] for j in self.net(examples[i : i + batch]).argmax(-1).tolist())
+            p, j = torch.softmax(self.net(examples[i : i + batch]), dim=-1).max(dim=-1)
+            out.extend((RELATION_LABELS[k], float(q)) for k, q in zip(j.tolist(), p.tolist(), strict=True))
         return out
+
+    def predict(self, examples: list[Example]) -> list[str]:
+        return [label for label, _ in self.confidences(examples)]
 
     def steps(self, train: list[Example]) -> int:
         """The batches of a full training run (for the progress bar)."""
@@ -202,8 +264,15 @@ class NeuralRelations:
         cfg = self.net.cfg
         rng = random.Random(cfg.seed)
         torch.manual_seed(cfg.seed)
-        optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
         labels = {r: i for i, r in enumerate(RELATION_LABELS)}
+        if isinstance(self.net, MarkerBert):  # fine-tuning: AdamW, linear warm-up then decay
+            optimizer: torch.optim.Optimizer = torch.optim.AdamW(self.net.parameter_groups(), weight_decay=0.01)
+            steps, warm = self.steps(train), max(1, self.steps(train) // 10)
+            schedule = torch.optim.lr_scheduler.LambdaLR(
+                optimizer, lambda s: min((s + 1) / warm, max(0.0, (steps - s) / max(steps - warm, 1))))
+        else:
+            optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
+            schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: 1.0)
 
         related = [e for e in train if e["relation"] != NONE]
         unrelated = [e for e in train if e["relation"] == NONE]
@@ -222,6 +291,7 @@ class NeuralRelations:
                 loss.backward()
                 nn.utils.clip_grad_norm_(self.net.parameters(), 5.0)
                 optimizer.step()
+                schedule.step()
                 total += loss.item()
                 progress.step()
             return total
@@ -230,10 +300,16 @@ class NeuralRelations:
 
     def save(self, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
-        vocab = sorted(self.net.encoder.vocab, key=self.net.encoder.vocab.__getitem__)
-        (folder / "relations.json").write_text(json.dumps({"kind": self.kind, "config": asdict(self.net.cfg),
-                                                           "vocab": vocab}, indent=1))
-        torch.save(self.net.state_dict(), folder / "relations.pt")
+        meta: dict[str, Any] = {"kind": self.kind, "config": asdict(self.net.cfg)}
+        if isinstance(self.net, MarkerBert):
+            self.net.encoder.save_pretrained(folder / "encoder")
+            self.net.tokenizer.save_pretrained(folder / "encoder")
+            state = {k: v for k, v in self.net.state_dict().items() if not k.startswith("encoder.")}
+        else:
+            meta["vocab"] = sorted(self.net.encoder.vocab, key=self.net.encoder.vocab.__getitem__)
+            state = self.net.state_dict()
+        (folder / "relations.json").write_text(json.dumps(meta, indent=1))
+        torch.save(state, folder / "relations.pt")
 
 
 def _features(example: Example) -> dict[str, float]:
@@ -276,8 +352,16 @@ class FeatureRelations:
         progress.close()
         return {"best_epoch": 1.0, "dev_f1": score(dev, self.predict(dev))}
 
+    def confidences(self, examples: list[Example]) -> list[tuple[str, float]]:
+        """Each pair's label and the regression's probability of it."""
+        if not examples:
+            return []
+        proba = self.model.predict_proba([_features(e) for e in examples])
+        classes = [str(c) for c in self.model.classes_]
+        return [(classes[int(row.argmax())], float(row.max())) for row in proba]
+
     def predict(self, examples: list[Example]) -> list[str]:
-        return [str(p) for p in self.model.predict([_features(e) for e in examples])] if examples else []
+        return [label for label, _ in self.confidences(examples)]
 
     def save(self, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -289,12 +373,18 @@ def build(cfg: RelationConfig, train: list[Example]) -> NeuralRelations | Featur
     """An untrained classifier of ``cfg.kind`` with its vocabulary from ``train``."""
     if cfg.kind == "features":
         return FeatureRelations()
+    if cfg.kind == "bert":
+        from kgad.extract.encoder import build_encoder
+
+        tokenizer, encoder = build_encoder(cfg.encoder, seed=cfg.seed)
+        torch.manual_seed(cfg.seed)
+        return NeuralRelations(MarkerBert(tokenizer, encoder, cfg))
     torch.manual_seed(cfg.seed)
     vocab = sorted({w for e in train for w in marked(e)[0]} | set(MARKERS))
     nets: dict[str, type[AttentionGated] | type[PlainBiLstm]] = {"bilstm_att": AttentionGated, "bilstm": PlainBiLstm}
     if cfg.kind not in nets:
         raise SystemExit(f"kgad.extract: relation model {cfg.kind!r} is not allowed "
-                         f"(allowed: bilstm_att, bilstm, features)")
+                         f"(allowed: bilstm_att, bilstm, bert, features)")
     return NeuralRelations(nets[cfg.kind](vocab, cfg))
 
 
@@ -308,8 +398,17 @@ def load(folder: Path) -> NeuralRelations | FeatureRelations:
     if meta["kind"] == "features":
         return FeatureRelations(pickle.loads((folder / "features.pkl").read_bytes()))  # noqa: S301 - our own file
     cfg = RelationConfig(**meta["config"])
-    net: AttentionGated | PlainBiLstm = (AttentionGated if cfg.kind == "bilstm_att" else PlainBiLstm)(meta["vocab"], cfg)
-    net.load_state_dict(torch.load(folder / "relations.pt", weights_only=True))
+    net: Net
+    if cfg.kind == "bert":
+        from kgad.extract.encoder import build_encoder
+
+        net = MarkerBert(*build_encoder(cfg.encoder, folder=folder / "encoder"), cfg)
+        missing, unexpected = net.load_state_dict(torch.load(folder / "relations.pt", weights_only=True), strict=False)
+        if unexpected or any(not k.startswith("encoder.") for k in missing):
+            raise SystemExit(f"kgad.extract: {folder / 'relations.pt'} does not fit its classifier ({missing or unexpected})")
+    else:
+        net = (AttentionGated if cfg.kind == "bilstm_att" else PlainBiLstm)(meta["vocab"], cfg)
+        net.load_state_dict(torch.load(folder / "relations.pt", weights_only=True))
     net.eval()
     return NeuralRelations(net)
 

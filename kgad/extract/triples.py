@@ -217,6 +217,8 @@ def _triples(run: URIRef, now: dt.datetime, run_info: dict[str, str], nodes: _No
     g.add((run, KGAD.classifier, Literal(run_info.get("classifier", ""))))
     if run_info.get("data"):
         g.add((run, KGAD.modelData, Literal(run_info["data"])))
+    if run_info.get("threshold"):
+        g.add((run, KGAD.confidenceThreshold, Literal(float(run_info["threshold"]), datatype=XSD.double)))
     for iri in nodes.new:
         if any(iri in (t.subject, t.object) for t in accepted):
             _entity_triples(g, nodes, iri, run)
