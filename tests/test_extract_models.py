@@ -125,3 +125,21 @@ def test_training_a_subset_keeps_the_manifest_of_the_others(tmp_path):
     assert set(manifest["models"]) == {"gazetteer", "features"}
     assert set(pipeline.evaluate(tmp_path, pipeline.CORPORA / "ner" / "dev.conll",
                                  pipeline.CORPORA / "re" / "dev.jsonl")["manifest"]["models"]) == {"gazetteer", "features"}
+
+
+def test_seeds_train_each_into_its_folder_the_default_is_the_median_by_dev_and_evaluate_gives_the_spread(tmp_path):
+    from kgad.extract import pipeline
+
+    manifest = pipeline.train_seeds(tmp_path, pipeline.CORPORA, (0, 1, 2), only=("gazetteer", "features"), quiet=True)
+    for seed in (0, 1, 2):
+        assert (tmp_path / "seeds" / str(seed) / "features" / "relations.json").is_file()
+    for name in ("gazetteer", "features"):
+        dev = manifest["seeds"][name]["dev_f1"]
+        ranked = sorted(dev, key=lambda s: (dev[s], int(s)))
+        assert str(manifest["seeds"][name]["chosen"]) == ranked[1] and (tmp_path / name).is_dir()
+    result = pipeline.evaluate(tmp_path, pipeline.CORPORA / "ner" / "dev.conll", pipeline.CORPORA / "re" / "dev.jsonl")
+    spread = result["seeds"]["models"]["features"]["f1"]
+    assert len(spread["values"]) == 3 and min(spread["values"]) <= spread["mean"] <= max(spread["values"])
+    assert spread["mean"] == pytest.approx(result["re"]["features"]["micro"]["f1"], abs=0.05)
+    with pytest.raises(SystemExit, match="distinct seeds"):
+        pipeline.train_seeds(tmp_path, pipeline.CORPORA, (1, 1), only=("gazetteer",), quiet=True)
