@@ -81,3 +81,33 @@ def test_the_bert_relation_classifier_scores_nine_labels_with_probabilities_and_
     model.save(tmp_path / "bert")
     again = relations.load(tmp_path / "bert")
     assert [(a, pytest.approx(p, abs=1e-5)) for a, p in again.confidences(examples)] == confident
+
+
+def test_one_pass_marks_every_entity_once_and_scores_a_pair_the_same_whatever_the_batch():
+    """bert_onepass: the sentence is encoded once with all its entities marked; a pair's scores do
+    not depend on which other pairs share its batch, or on their order."""
+    import random
+
+    import torch
+
+    spans = [PU, PADS, EGG]
+    words, at = relations.all_marked(list(TOKENS), spans)
+    assert words == ["@", "*", "material", "*", "PU", "@", "@", "*", "structure", "*", "pads", "@", "suit", "the",
+                     "@", "*", "object", "*", "egg", "@"]
+    assert at == {PU: 0, PADS: 6, EGG: 14}
+    other = ("A", "vacuum", "gripper", "lifts", "glass")
+    pairs = [{"tokens": list(TOKENS), "head": {"start": a[0], "end": a[1], "type": a[2]},
+              "tail": {"start": b[0], "end": b[1], "type": b[2]}, "relation": "NONE"}
+             for a in spans for b in spans if a != b]
+    pairs += [{"tokens": list(other), "head": {"start": 1, "end": 3, "type": "CATEGORY"},
+               "tail": {"start": 4, "end": 5, "type": "OBJECT"}, "relation": "SUITABLE_FOR"}]
+    model = relations.build(relations.RelationConfig(kind="bert_onepass", encoder="tiny", dropout=0.0), pairs)
+    batches = model.batches(pairs, 1)
+    assert batches == [[0, 1, 2, 3, 4, 5], [6]]  # a sentence's pairs together
+    torch.manual_seed(0)
+    first = model.confidences(pairs)
+    shuffled = list(range(len(pairs)))
+    random.Random(1).shuffle(shuffled)
+    again = model.confidences([pairs[i] for i in shuffled])
+    for j, i in enumerate(shuffled):
+        assert again[j][0] == first[i][0] and again[j][1] == pytest.approx(first[i][1], abs=1e-5)

@@ -12,7 +12,7 @@
   a relation below the calibrated confidence threshold (chosen on dev for a stated precision) is
   not written, and counted.
 
-``--re-model`` picks the relation model (``bilstm_att``, the paper's, or ``bert``).
+``--re-model`` picks the relation model (``bilstm_att``, the paper's, ``bert`` or ``bert_onepass``).
 
 The last stdout line of each command is JSON.
 """
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--root", type=Path, default=corpus.CORPORA)
     tr.add_argument("--encoder", default="minilm", help="minilm (the packaged BERT) | tiny (random, for tests)")
     tr.add_argument("--reduced", action="store_true", help="fewer epochs (the test suite's)")
-    tr.add_argument("--only", help="a comma-separated subset of: bert_crf,bilstm_crf,gazetteer,bilstm_att,bert,bilstm,features")
+    tr.add_argument("--only", help="a comma-separated subset of: bert_crf,bilstm_crf,gazetteer,bilstm_att,bert,bert_onepass,bilstm,features")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--seeds", help="train once per seed (e.g. 0,1,2) into MODELS/seeds/<seed>/; the defaults are "
                     "each model's median seed by dev F1, and evaluate reports the seeds' spread")

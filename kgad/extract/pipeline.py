@@ -3,7 +3,8 @@
 ``train`` fits, on ``corpora/ner/train.conll`` and ``corpora/re/train.jsonl`` (the dev files
 choose each neural model's best epoch): the entity taggers ``bert_crf`` (ours), ``bilstm_crf``
 and ``gazetteer``; the relation classifiers ``bilstm_att`` (the paper's), ``bert`` (a transformer
-with typed entity markers), ``bilstm`` and ``features``. Each is saved in ``<models>/<name>/``
+with typed entity markers, one pass per pair), ``bert_onepass`` (the same, every entity marked,
+one pass per sentence), ``bilstm`` and ``features``. Each is saved in ``<models>/<name>/``
 with ``manifest.json`` beside them (the configs, the data's hash, the dev scores, the times).
 Relations are trained and scored on the gold entity pairs; then, for ``bert_crf`` with each
 relation model of :data:`RE_MODELS`, the whole text-to-triple chain is run on the dev sentences
@@ -29,9 +30,9 @@ from kgad.extract.training import Progress
 MODELS = Path(__file__).resolve().parent.parent.parent / "models" / "extract"
 CALIBRATION_FILE = endtoend.CALIBRATION
 TAGGERS = ("bert_crf", "bilstm_crf", "gazetteer")  #: ours first
-CLASSIFIERS = ("bilstm_att", "bert", "bilstm", "features")  #: the two relation models, then the baselines
+CLASSIFIERS = ("bilstm_att", "bert", "bert_onepass", "bilstm", "features")  #: the relation models, then the baselines
 #: The relation models a user chooses between (``--re-model``); the others are baselines.
-RE_MODELS = ("bilstm_att", "bert")
+RE_MODELS = ("bilstm_att", "bert", "bert_onepass")
 #: The relation model of ``predict``, ``build`` and the evaluation's headline (``--re-model``'s default).
 RE_MODEL = "bilstm_att"
 
@@ -45,6 +46,7 @@ class Plan:
     classifier: relations.RelationConfig
     plain: relations.RelationConfig
     bert: relations.RelationConfig
+    onepass: relations.RelationConfig
 
     @classmethod
     def full(cls, encoder: str = "minilm", seed: int = 0) -> Plan:
@@ -54,7 +56,10 @@ class Plan:
                    relations.RelationConfig(kind="bilstm_att", seed=seed),
                    relations.RelationConfig(kind="bilstm", seed=seed),
                    relations.RelationConfig(kind="bert", encoder=encoder, epochs=3, batch=16, lr=5e-4, dropout=0.1,
-                                            none_ratio=3.0, seed=seed))
+                                            none_ratio=3.0, seed=seed),
+                   # one pass per sentence: every pair seen for a sentence's cost, so more epochs
+                   relations.RelationConfig(kind="bert_onepass", encoder=encoder, epochs=6, batch=8, lr=5e-4,
+                                            dropout=0.1, seed=seed))
 
     @classmethod
     def reduced(cls, encoder: str = "minilm", seed: int = 0) -> Plan:
@@ -62,7 +67,7 @@ class Plan:
         plan = cls.full(encoder, seed)
         return cls(replace(plan.tagger, epochs=3, lr=1e-4), replace(plan.bilstm_crf, epochs=10),
                    replace(plan.classifier, epochs=4), replace(plan.plain, epochs=4),
-                   replace(plan.bert, epochs=1, none_ratio=1.0))
+                   replace(plan.bert, epochs=1, none_ratio=1.0), replace(plan.onepass, epochs=2))
 
 
 def data_hash(*files: Path) -> str:
@@ -129,7 +134,7 @@ def train(models: Path = MODELS, root: Path = CORPORA, plan: Plan | None = None,
             result = tagger.fit(tagged, tagged_dev, _ner_f1, Progress(f"train {name}", batches(len(tagged), cfg), quiet))
             record(name, tagger, tic, result, cfg)
     for name, rcfg in (("features", relations.RelationConfig(kind="features")), ("bilstm", plan.plain),
-                       ("bilstm_att", plan.classifier), ("bert", plan.bert)):
+                       ("bilstm_att", plan.classifier), ("bert", plan.bert), ("bert_onepass", plan.onepass)):
         if name in only:
             tic = time.perf_counter()
             classifier = relations.build(rcfg, pairs)

@@ -18,6 +18,11 @@ The input marks which pair is asked: typed markers around the head and the tail
   sentence with typed entity markers in punctuation, ``@ * parameter * finger length @`` around
   the head and ``# ^ structure ^ fingers #`` around the tail (words the vocabulary has, no new
   tokens), the head's and the tail's opening markers' states into a two-layer classifier.
+- ``bert_onepass`` (one pass per sentence, as Wang et al. 2019's multiple-relations-at-once): the
+  same encoder and markers, but every entity of the sentence marked ``@ * type * ... @`` at once,
+  so the encoder runs once per sentence instead of once per pair; a pair's relation is scored from
+  its head's and tail's marker states (their order gives the direction). Training sees every pair
+  of each sentence, NONE included, for the cost of the sentence.
 - ``features`` (a baseline): a logistic regression over hand-made features (the two types, their
   order, the distance, the words between, the words around).
 
@@ -73,12 +78,12 @@ def marked(example: Example) -> tuple[list[str], int, int, list[int], list[int]]
 class RelationConfig:
     """How a relation classifier is built and trained (saved beside its weights)."""
 
-    kind: str = "bilstm_att"  #: bilstm_att (the paper's) | bilstm | bert | features
+    kind: str = "bilstm_att"  #: bilstm_att (the paper's) | bilstm | bert | bert_onepass | features
     epochs: int = 20
     batch: int = 32
     lr: float = 2e-3  #: the BiLSTMs' learning rate, and bert's classifier's
-    encoder: str = "minilm"  #: bert: minilm (the packaged weights) | tiny (random, tests)
-    encoder_lr: float = 5e-5  #: bert: the encoder's learning rate (linear warm-up over 10%, then decay to 0)
+    encoder: str = "minilm"  #: bert*: minilm (the packaged weights) | tiny (random, tests)
+    encoder_lr: float = 5e-5  #: bert*: the encoder's learning rate (linear warm-up over 10%, then decay to 0)
     word_dim: int = 100  #: word embedding size (randomly initialised, as the paper's)
     position_dim: int = 20
     max_distance: int = 30  #: positions beyond are clipped
@@ -203,27 +208,73 @@ def punct_marked(example: Example) -> tuple[list[str], int, int]:
     return words, at["h"], at["t"]
 
 
+Span = tuple[int, int, str]  #: an entity of a pair: start, end (exclusive), type
+
+
+def _span(side: dict[str, Any]) -> Span:
+    return (int(side["start"]), int(side["end"]), str(side["type"]))
+
+
+def all_marked(tokens: list[str], spans: list[Span]) -> tuple[list[str], dict[Span, int]]:
+    """The words with every entity of ``spans`` marked ``@ * type * ... @`` (bert_onepass), and
+    where each entity's opening marker is."""
+    words: list[str] = []
+    at: dict[Span, int] = {}
+    for i, token in enumerate(tokens):
+        for span in spans:
+            if span[0] == i:
+                at[span] = len(words)
+                words += ["@", "*", span[2].lower(), "*"]
+        words.append(token)
+        words += ["@"] * sum(span[1] - 1 == i for span in spans)
+    return words, at
+
+
+def sentence_key(example: Example) -> tuple[str, ...]:
+    return tuple(example["tokens"])
+
+
 class MarkerBert(nn.Module):
-    """BERT over the marked sentence; the head's and the tail's opening markers' states, joined,
-    into a two-layer classifier of the 9 labels."""
+    """BERT over the marked sentence (one pair, or with ``bert_onepass`` every entity of the
+    sentence); the head's and the tail's opening markers' states, with their product, into a
+    two-layer classifier of the 9 labels."""
 
     def __init__(self, tokenizer: Any, encoder: Any, cfg: RelationConfig):
         super().__init__()
         self.tokenizer, self.cfg = tokenizer, cfg
         self.encoder: Any = encoder  # a transformers BertModel
         h = encoder.config.hidden_size
-        self.out = nn.Sequential(nn.Linear(2 * h, h), nn.ReLU(), nn.Dropout(cfg.dropout), nn.Linear(h, len(RELATION_LABELS)))
+        self.out = nn.Sequential(nn.Linear(3 * h, h), nn.ReLU(), nn.Dropout(cfg.dropout), nn.Linear(h, len(RELATION_LABELS)))
+
+    @property
+    def one_pass(self) -> bool:
+        return self.cfg.kind == "bert_onepass"
 
     def forward(self, batch: list[Example]) -> torch.Tensor:
+        """Logits (B, 9). With ``bert_onepass`` a sentence's entities are those of its pairs in
+        ``batch``: pass a sentence's pairs together (:meth:`NeuralRelations.batches` does)."""
         from kgad.extract.encoder import word_pieces
 
-        rows = [punct_marked(e) for e in batch]
-        pieces = word_pieces(self.tokenizer, [r[0] for r in rows])
-        hidden = self.encoder(**pieces.inputs).last_hidden_state  # (B, pieces, H)
-        index = torch.arange(len(rows))
-        head = hidden[index, pieces.first[index, torch.tensor([r[1] for r in rows])]]
-        tail = hidden[index, pieces.first[index, torch.tensor([r[2] for r in rows])]]
-        return self.out(torch.cat([head, tail], dim=-1))
+        if self.one_pass:
+            spans: dict[tuple[str, ...], set[Span]] = {}
+            for e in batch:
+                spans.setdefault(sentence_key(e), set()).update((_span(e["head"]), _span(e["tail"])))
+            keys = list(spans)
+            rows = [all_marked(list(k), sorted(spans[k])) for k in keys]
+            row_of = {k: i for i, k in enumerate(keys)}
+            words = [r[0] for r in rows]
+            where = [(row_of[sentence_key(e)], rows[row_of[sentence_key(e)]][1][_span(e["head"])],
+                      rows[row_of[sentence_key(e)]][1][_span(e["tail"])]) for e in batch]
+        else:
+            marked_rows = [punct_marked(e) for e in batch]
+            words = [r[0] for r in marked_rows]
+            where = [(b, r[1], r[2]) for b, r in enumerate(marked_rows)]
+        pieces = word_pieces(self.tokenizer, words)
+        hidden = self.encoder(**pieces.inputs).last_hidden_state  # (sentences, pieces, H)
+        row = torch.tensor([w[0] for w in where])
+        head = hidden[row, pieces.first[row, torch.tensor([w[1] for w in where])]]
+        tail = hidden[row, pieces.first[row, torch.tensor([w[2] for w in where])]]
+        return self.out(torch.cat([head, tail, head * tail], dim=-1))
 
     def parameter_groups(self) -> list[dict]:
         return [{"params": list(self.encoder.parameters()), "lr": self.cfg.encoder_lr},
@@ -240,15 +291,31 @@ class NeuralRelations:
         self.net = net
         self.kind = net.cfg.kind
 
+    @property
+    def one_pass(self) -> bool:
+        return isinstance(self.net, MarkerBert) and self.net.one_pass
+
+    def batches(self, examples: list[Example], size: int) -> list[list[int]]:
+        """Indices of ``examples`` in batches of ``size`` pairs, or with ``bert_onepass`` of
+        ``size`` sentences, each sentence's pairs together in the order of first appearance."""
+        if not self.one_pass:
+            return [list(range(i, min(i + size, len(examples)))) for i in range(0, len(examples), size)]
+        by: dict[tuple[str, ...], list[int]] = {}
+        for i, e in enumerate(examples):
+            by.setdefault(sentence_key(e), []).append(i)
+        groups = list(by.values())
+        return [[i for g in groups[k : k + size] for i in g] for k in range(0, len(groups), size)]
+
     @torch.no_grad()
     def confidences(self, examples: list[Example], batch: int = 64) -> list[tuple[str, float]]:
         """Each pair's label and the probability the classifier gives it."""
         self.net.eval()
-        out: list[tuple[str, float]] = []
-        for i in range(0, len(examples), batch):
-            p, j = torch.softmax(self.net(examples[i : i + batch]), dim=-1).max(dim=-1)
-            out.extend((RELATION_LABELS[k], float(q)) for k, q in zip(j.tolist(), p.tolist(), strict=True))
-        return out
+        out: list[tuple[str, float] | None] = [None] * len(examples)
+        for idx in self.batches(examples, batch if not self.one_pass else max(1, batch // 4)):
+            p, j = torch.softmax(self.net([examples[i] for i in idx]), dim=-1).max(dim=-1)
+            for i, k, q in zip(idx, j.tolist(), p.tolist(), strict=True):
+                out[i] = (RELATION_LABELS[k], float(q))
+        return [o for o in out if o is not None]
 
     def predict(self, examples: list[Example]) -> list[str]:
         return [label for label, _ in self.confidences(examples)]
@@ -256,6 +323,8 @@ class NeuralRelations:
     def steps(self, train: list[Example]) -> int:
         """The batches of a full training run (for the progress bar)."""
         cfg = self.net.cfg
+        if self.one_pass:  # every pair, in batches of sentences
+            return cfg.epochs * len(self.batches(train, cfg.batch))
         related = sum(e["relation"] != NONE for e in train)
         n = len(train) if cfg.none_ratio <= 0 else min(len(train), related + int(cfg.none_ratio * related))
         return cfg.epochs * ((n + cfg.batch - 1) // cfg.batch)
@@ -278,13 +347,21 @@ class NeuralRelations:
         unrelated = [e for e in train if e["relation"] == NONE]
         keep = len(unrelated) if cfg.none_ratio <= 0 else min(len(unrelated), int(cfg.none_ratio * len(related)))
 
-        def epoch() -> float:
-            self.net.train()
+        def parts() -> list[list[Example]]:
+            """An epoch's batches: sampled NONE pairs beside every related one, shuffled; with
+            bert_onepass whole sentences, shuffled, every pair of each."""
+            if self.one_pass:
+                groups = self.batches(train, 1)
+                rng.shuffle(groups)
+                return [[train[i] for g in groups[k : k + cfg.batch] for i in g] for k in range(0, len(groups), cfg.batch)]
             order = related + rng.sample(unrelated, keep)
             rng.shuffle(order)
+            return [order[i : i + cfg.batch] for i in range(0, len(order), cfg.batch)]
+
+        def epoch() -> float:
+            self.net.train()
             total = 0.0
-            for i in range(0, len(order), cfg.batch):
-                part = order[i : i + cfg.batch]
+            for part in parts():
                 gold = torch.tensor([labels[e["relation"]] for e in part])
                 loss = nn.functional.cross_entropy(self.net(part), gold)
                 optimizer.zero_grad()
@@ -373,7 +450,7 @@ def build(cfg: RelationConfig, train: list[Example]) -> NeuralRelations | Featur
     """An untrained classifier of ``cfg.kind`` with its vocabulary from ``train``."""
     if cfg.kind == "features":
         return FeatureRelations()
-    if cfg.kind == "bert":
+    if cfg.kind in ("bert", "bert_onepass"):
         from kgad.extract.encoder import build_encoder
 
         tokenizer, encoder = build_encoder(cfg.encoder, seed=cfg.seed)
@@ -384,7 +461,7 @@ def build(cfg: RelationConfig, train: list[Example]) -> NeuralRelations | Featur
     nets: dict[str, type[AttentionGated] | type[PlainBiLstm]] = {"bilstm_att": AttentionGated, "bilstm": PlainBiLstm}
     if cfg.kind not in nets:
         raise SystemExit(f"kgad.extract: relation model {cfg.kind!r} is not allowed "
-                         f"(allowed: bilstm_att, bilstm, bert, features)")
+                         f"(allowed: bilstm_att, bilstm, bert, bert_onepass, features)")
     return NeuralRelations(nets[cfg.kind](vocab, cfg))
 
 
@@ -399,7 +476,7 @@ def load(folder: Path) -> NeuralRelations | FeatureRelations:
         return FeatureRelations(pickle.loads((folder / "features.pkl").read_bytes()))  # noqa: S301 - our own file
     cfg = RelationConfig(**meta["config"])
     net: Net
-    if cfg.kind == "bert":
+    if cfg.kind in ("bert", "bert_onepass"):
         from kgad.extract.encoder import build_encoder
 
         net = MarkerBert(*build_encoder(cfg.encoder, folder=folder / "encoder"), cfg)
