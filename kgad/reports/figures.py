@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -89,8 +90,9 @@ def telling(arms: list[Row]) -> list[str]:
 
 
 def save(fig: Any, path: Path, title: str) -> Path:
-    """Title, lay out and write a figure as PNG (its folder made), then free it."""
-    fig.suptitle(title)
+    """Title (wrapped to the figure's width, ~9 characters an inch), lay out and write a figure as
+    PNG (its folder made), then free it."""
+    fig.suptitle(textwrap.fill(title, width=max(30, int(9 * fig.get_figwidth()))))
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
