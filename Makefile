@@ -84,7 +84,7 @@ extract: $(STAMP)  ## knowledge extraction: write the corpus's split files, trai
 
 extract-seeds: $(STAMP)  ## the entity tagger and both relation models trained on 3 seeds (the defaults: each one's median seed by dev F1), then evaluated with the seeds' spread into docs/extraction.md
 	$(PY) -m kgad.extract corpus
-	$(PY) -m kgad.extract train --seeds 0,1,2 --only bert_crf,bilstm_att,bert
+	$(PY) -m kgad.extract train --seeds 0,1,2 --only bert_crf,bilstm_att,bert_onepass
 	$(PY) -m kgad.extract evaluate --table docs/extraction.md
 
 archive: $(STAMP)  ## write the runs of the experiments of docs/results.md in $(TRACKING_URI) to experiments/runs/<experiment>.jsonl (kgad.tracking.archive; commit them)

@@ -85,6 +85,7 @@ def test_the_cli_evaluates_predicts_and_builds(trained, tmp_path, capsys):
     assert set(last["ner"]) == {"precision", "recall", "f1"} and set(last["re"]) == {"precision", "recall", "f1"}
     assert set(last["triples"]) == {"precision", "recall", "f1"} and set(last["baselines"]) == {"ner", "re"}
     assert "| triples from text (exact match) |" in readme.read_text()
+    assert "seeds (mean ± std)" not in readme.read_text()  # one seed: no empty spread column
     assert "PARAMETER" in out and "micro" in out
     assert "| entities | BERT + CRF (ours, the paper's) |" in readme.read_text() and "OLD-TABLE" not in readme.read_text()
 

@@ -141,5 +141,9 @@ def test_seeds_train_each_into_its_folder_the_default_is_the_median_by_dev_and_e
     spread = result["seeds"]["models"]["features"]["f1"]
     assert len(spread["values"]) == 3 and min(spread["values"]) <= spread["mean"] <= max(spread["values"])
     assert spread["mean"] == pytest.approx(result["re"]["features"]["micro"]["f1"], abs=0.05)
+    from kgad.extract.report import markdown
+
+    head = markdown(result, pipeline.CORPORA / "ner" / "dev.conll", pipeline.CORPORA / "re" / "dev.jsonl").splitlines()[0]
+    assert "F1 over 3 seeds (mean ± std)" in head and head.count("|") == 10
     with pytest.raises(SystemExit, match="distinct seeds"):
         pipeline.train_seeds(tmp_path, pipeline.CORPORA, (1, 1), only=("gazetteer",), quiet=True)

@@ -51,18 +51,18 @@ def _shown(path: Path) -> str:
 def markdown(result: dict[str, Any], ner_data: Path, re_data: Path) -> str:
     spread = result.get("seeds", {}).get("models", {})
     n_seeds = len(result.get("seeds", {}).get("seeds", []))
-    head = _row(["task", "model", "precision", "recall", "F1", f"F1 over {n_seeds} seeds (mean ± std)",
-                 "paper P", "paper R", "paper F1"])
-    out = [head, _row(["---"] * 9)]
+    seeds_head = [f"F1 over {n_seeds} seeds (mean ± std)"] if n_seeds else []  # no column without seeds
+    head = ["task", "model", "precision", "recall", "F1", *seeds_head, "paper P", "paper R", "paper F1"]
+    out = [_row(head), _row(["---"] * len(head))]
     for part, title in (("ner", "entities"), ("re", "relations")):
         for model, scores in result[part].items():
             micro = scores["micro"]
             ours = model in ("bert_crf", "bilstm_att")  # the paper's models: its Table 2 beside them
             paper = [f"{PAPER[part][k]:.2f}" for k in ("precision", "recall", "f1")] if ours else ["", "", ""]
             f1 = spread.get(model, {}).get("f1")
-            seeds = f"{f1['mean']:.3f} ± {f1['std']:.3f}" if f1 else ""
+            seeds = [f"{f1['mean']:.3f} ± {f1['std']:.3f}" if f1 else ""] if n_seeds else []
             out.append(_row([title, NAMES.get(model, model),
-                             *(f"{micro[k]:.3f}" for k in ("precision", "recall", "f1")), seeds, *paper]))
+                             *(f"{micro[k]:.3f}" for k in ("precision", "recall", "f1")), *seeds, *paper]))
     out.append("")
     out.append(f"Test data: `{_shown(ner_data)}` ({result['sentences']} sentences) and "
                f"`{_shown(re_data)}` ({result['pairs']} entity pairs; relations classified on the gold "
