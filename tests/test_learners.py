@@ -49,6 +49,21 @@ def test_each_learner_drives_the_point_mass_to_its_target(name):
                       progress=False)
     assert final_distance(result.actor) < 0.1 < final_distance(untrained.actor)
     assert all(0.0 <= v <= 1.0 for _, v in result.curves["train/success_rate"])
+    if name in ("td3", "ddpg"):  # the point mass's best actions lie inside the bounds
+        assert result.curves["train/actor_saturation"][-1][1] < 0.5
+
+
+def test_saturation_counts_the_actions_at_the_tanh_bounds():
+    import torch
+
+    from kgad.algos.offpolicy import deterministic_actor, saturation
+
+    net = deterministic_actor(3, 4, [8]).module
+    obs = torch.randn(32, 3)
+    assert saturation(net, obs) == 0.0  # it starts near zero
+    with torch.no_grad():
+        net[0][-1].bias[:2] = 50.0  # two of the four components pushed onto the bound
+    assert saturation(net, obs) == pytest.approx(0.5)
 
 
 @pytest.mark.parametrize("name", ["td3"])

@@ -31,6 +31,16 @@ from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, mak
 from kgad.algos.hyperparams import OFF_POLICY, OffPolicyConfig
 from kgad.algos.ppo import TrainResult, build_actor, small_output, tanh_sampler, training_bar, training_env
 
+#: |action| above this is at the tanh's bound, where the actor's gradient vanishes (train/actor_saturation)
+SATURATED = 0.999
+
+
+def saturation(net: nn.Module, observation: torch.Tensor) -> float:
+    """The share of a deterministic actor's action components at its tanh's bounds on
+    ``observation``: an actor there no longer moves with its gradient."""
+    with torch.no_grad():
+        return float((net(observation).abs() > SATURATED).float().mean())
+
 
 def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int]) -> TensorDictModule:
     """``observation -> action`` in [-1, 1]: an MLP with a tanh output (TD3, DDPG), starting near 0
@@ -122,7 +132,8 @@ def train_offpolicy(
             stats: dict[str, float] = {}
             if len(buffer) >= max(cfg.batch_size, cfg.init_random_frames):
                 for _ in range(max(1, round(cfg.utd_ratio * data.numel()))):
-                    losses = loss(buffer.sample())
+                    sample = buffer.sample()
+                    losses = loss(sample)
                     # each loss reaches only its own parameters (the actor's sees detached critics, the
                     # critic's target is computed without gradients), so one backward serves all three
                     total = losses[critic_key] + losses["loss_actor"]
@@ -142,6 +153,8 @@ def train_offpolicy(
                     stats["loss_actor"] = losses["loss_actor"].item()
                     stats["loss_critic"] = losses[critic_key].item()
                     target.step()
+                if cfg.name != "sac":
+                    stats["actor_saturation"] = saturation(actor.module, sample["observation"])
             collector.update_policy_weights_()
             tic = result.end_batch(stats, collected, on_batch, bar)
     bar.close()

@@ -18,6 +18,7 @@ import hashlib
 import json
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,6 @@ from kgad.extract.metrics import entity_scores, relation_scores
 from kgad.extract.training import Progress
 
 MODELS = Path(__file__).resolve().parent.parent.parent / "models" / "extract"
-CALIBRATION_FILE = endtoend.CALIBRATION
 TAGGERS = ("bert_crf", "bilstm_crf", "gazetteer")  #: ours first
 CLASSIFIERS = ("bilstm_att", "bert", "bert_onepass", "bilstm", "features")  #: the relation models, then the baselines
 #: The relation models a user chooses between (``--re-model``); the others are baselines.
@@ -141,13 +141,22 @@ def train(models: Path = MODELS, root: Path = CORPORA, plan: Plan | None = None,
             total = classifier.steps(pairs) if isinstance(classifier, relations.NeuralRelations) else 1
             result = classifier.fit(pairs, pairs_dev, _re_f1, Progress(f"train {name}", total, quiet))
             record(name, classifier, tic, result, rcfg if name != "features" else None)
-    (models / "manifest.json").write_text(json.dumps(manifest, indent=1))
-    for re_model in RE_MODELS:  # the text-to-triple chain's threshold, on the dev sentences
-        if (models / TAGGERS[0]).is_dir() and (models / re_model).is_dir() and ({TAGGERS[0], re_model} & set(only)):
-            cal = calibrate_chain(models, tagged_dev, pairs_dev, TAGGERS[0], re_model)
-            manifest["models"][re_model]["calibration"] = asdict(cal)
-    (models / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    (models / "manifest.json").write_text(json.dumps(manifest, indent=1))  # saved before the chain runs
+    calibrate_saved(models, manifest, tagged_dev, pairs_dev,
+                    lambda re_model: bool({TAGGERS[0], re_model} & set(only)))
     return manifest
+
+
+def calibrate_saved(models: Path, manifest: dict[str, Any], tagged_dev: list, pairs_dev: list,
+                    wanted: Callable[[str], bool]) -> None:
+    """For each relation model of :data:`RE_MODELS` saved beside ``bert_crf`` for which
+    ``wanted(name)`` holds: the text-to-triple chain's threshold on the dev sentences, recorded
+    in the manifest (written to ``models/manifest.json``)."""
+    for re_model in RE_MODELS:
+        if (models / TAGGERS[0]).is_dir() and (models / re_model).is_dir() and wanted(re_model):
+            manifest["models"][re_model]["calibration"] = asdict(
+                calibrate_chain(models, tagged_dev, pairs_dev, TAGGERS[0], re_model))
+    (models / "manifest.json").write_text(json.dumps(manifest, indent=1))
 
 
 SEEDS_DIR = "seeds"  #: ``<models>/seeds/<seed>/``: each training seed's models (train_seeds)
@@ -177,13 +186,9 @@ def train_seeds(models: Path, root: Path, seeds: tuple[int, ...], only: tuple[st
         manifest["models"][name].pop("calibration", None)
         manifest["seeds"][name] = {"chosen": median, "dev_f1": {str(s): runs[s]["models"][name]["dev_f1"] for s in seeds},
                                    "train_s": {str(s): runs[s]["models"][name]["train_s"] for s in seeds}}
-    (models / CALIBRATION_FILE).unlink(missing_ok=True)
+    (models / endtoend.CALIBRATION).unlink(missing_ok=True)
     tagged_dev, pairs_dev = read_conll(split_files(root, "dev")[0]), read_relations(split_files(root, "dev")[1])
-    for re_model in RE_MODELS:
-        if (models / TAGGERS[0]).is_dir() and (models / re_model).is_dir() and re_model in manifest["models"]:
-            manifest["models"][re_model]["calibration"] = asdict(
-                calibrate_chain(models, tagged_dev, pairs_dev, TAGGERS[0], re_model))
-    (models / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    calibrate_saved(models, manifest, tagged_dev, pairs_dev, lambda re_model: re_model in manifest["models"])
     return manifest
 
 

@@ -93,9 +93,8 @@ class Extractor:
         """The entities and relations of each sentence of ``text``."""
         sentences = split(text)
         pieces = [tokenize(s) for s in sentences]
-        found = self.from_tokens([[t for t, _, _ in p] for p in pieces], texts=sentences,
-                                 offsets=[[(a, b) for _, a, b in p] for p in pieces])
-        return found
+        return self.from_tokens([[t for t, _, _ in p] for p in pieces], texts=sentences,
+                                offsets=[[(a, b) for _, a, b in p] for p in pieces])
 
     def from_tokens(self, sentences: list[list[str]], threshold: float | None = None, texts: list[str] | None = None,
                     offsets: list[list[tuple[int, int]]] | None = None) -> list[Extracted]:
