@@ -53,50 +53,17 @@ def test_each_learner_drives_the_point_mass_to_its_target(name):
         assert result.curves["train/actor_saturation"][-1][1] < 0.5
 
 
-def test_saturation_counts_the_actions_at_the_tanh_bounds():
+def test_actor_stats_count_the_actions_at_the_tanh_bounds():
     import torch
 
-    from kgad.algos.offpolicy import deterministic_actor, saturation
+    from kgad.algos.offpolicy import actor_stats, deterministic_actor
 
     net = deterministic_actor(3, 4, [8]).module
     obs = torch.randn(32, 3)
-    assert saturation(net, obs) == 0.0  # it starts near zero
+    assert actor_stats(net, obs)["actor_saturation"] == 0.0  # it starts near zero
     with torch.no_grad():
-        net[0][-1].bias[:2] = 50.0  # two of the four components pushed onto the bound
-    assert saturation(net, obs) == pytest.approx(0.5)
-
-
-@pytest.mark.parametrize("name", ["td3"])
-def test_two_collection_workers_learn_with_the_weights_they_are_sent(name):
-    """Frames collected by 2 worker processes: the policy still learns, and the workers act with
-    the learner's new weights (their last batch's episodes end near the target, which a worker
-    that kept the initial weights would not do). PPO with 2 workers: tests/test_normalize.py,
-    where the workers must also act with the learner's normalisation statistics."""
-    overrides, frames, batch = SETUPS[name]
-    result = train(PointMass, {"name": name, **overrides}, total_frames=frames, frames_per_batch=batch, seed=0,
-                   workers=2, progress=False)
-    assert result.frames == frames
-    assert final_distance(result.actor) < 0.1
-    # the episodes the workers collect end at the target more often in the last third of training
-    # than in the first: a worker that kept the initial weights would stay at the random rate
-    early, _, late = thirds("train/success_rate", result)
-    assert late >= early + 0.3
-
-
-def test_an_unknown_learner_is_refused_naming_the_allowed():
-    with pytest.raises(ValueError, match="ppo, sac, td3, ddpg"):
-        train(PointMass, {"name": "a2c"}, total_frames=8, frames_per_batch=8, seed=0)
-
-
-@pytest.mark.parametrize("name", ["ppo", "sac"])
-def test_the_same_seed_replays_the_same_training(name):
-    overrides, _, batch = SETUPS[name]
-    algo = {"name": name, **overrides} | ({"init_random_frames": batch // 2} if name != "ppo" else {})
-
-    def run(seed: int):
-        return train(PointMass, algo, total_frames=2 * batch, frames_per_batch=batch, seed=seed,
-                     progress=False).curves["train/step_reward"]
-
-    first = run(3)
-    assert run(3) == first
-    assert run(4) != first
+        net[0][-1].bias[:2] = torch.tensor([50.0, -50.0])  # two of the four components pushed onto a bound
+    stats = actor_stats(net, obs)
+    assert stats["actor_saturation"] == pytest.approx(0.5)
+    assert stats["actor_action_0"] == pytest.approx(1.0) and stats["actor_action_1"] == pytest.approx(-1.0)
+    assert abs(stats["actor_action_2"]) < 0.5

@@ -35,11 +35,16 @@ from kgad.algos.ppo import TrainResult, build_actor, small_output, tanh_sampler,
 SATURATED = 0.999
 
 
-def saturation(net: nn.Module, observation: torch.Tensor) -> float:
-    """The share of a deterministic actor's action components at its tanh's bounds on
-    ``observation``: an actor there no longer moves with its gradient."""
+def actor_stats(net: nn.Module, observation: torch.Tensor) -> dict[str, float]:
+    """A deterministic actor on ``observation``: ``actor_saturation``, the share of its action
+    components at its tanh's bounds (an actor there no longer moves with its gradient), and
+    ``actor_action_<k>``, each component's mean (which bound, and where it settles)."""
     with torch.no_grad():
-        return float((net(observation).abs() > SATURATED).float().mean())
+        action = net(observation)
+        action = action.reshape(-1, action.shape[-1])
+    out = {"actor_saturation": float((action.abs() > SATURATED).float().mean())}
+    out.update({f"actor_action_{k}": float(v) for k, v in enumerate(action.mean(0))})
+    return out
 
 
 def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int]) -> TensorDictModule:
@@ -154,7 +159,7 @@ def train_offpolicy(
                     stats["loss_critic"] = losses[critic_key].item()
                     target.step()
                 if cfg.name != "sac":
-                    stats["actor_saturation"] = saturation(actor.module, sample["observation"])
+                    stats.update(actor_stats(actor.module, sample["observation"]))
             collector.update_policy_weights_()
             tic = result.end_batch(stats, collected, on_batch, bar)
     bar.close()
