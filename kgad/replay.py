@@ -1,4 +1,4 @@
-"""Use a trained policy: ``python -m kgad.replay RUN_ID [key=value ...] [--attempts N] [--gif PATH]``.
+"""Use a trained policy: ``python -m kgad.replay RUN_ID [key=value ...] [--attempts N] [--gif PATH] [--per-attempt CSV]``.
 
 Loads a cell's run from the tracking store: its config (``config.yaml``) and its policy (the run's
 MLflow logged model, tag ``kgad.policy_model``: ``observation -> action``), resolves the design
@@ -7,7 +7,9 @@ another design or ``sim.arm=floating``), builds the cell's evaluation environmen
 policy with the one yardstick. By default it repeats the run's own evaluation protocol (its
 ``budget.eval_episodes x eval_grasps`` attempts from its seed), so on the run's own design it
 reproduces the run's ``eval/*`` figures; ``--attempts N`` scores N attempts from the same seed
-instead. ``--gif PATH`` records one evaluation attempt. Progress goes to stderr; the last stdout
+instead. ``--gif PATH`` records one evaluation attempt; ``--per-attempt CSV`` runs the same
+attempts again in one process and writes a row per attempt (its seed, the observation's named
+components, the skill env's choices, the outcome: where the policy fails). Progress goes to stderr; the last stdout
 line is JSON (the evaluation's metrics, the design and where it came from).
 
 Exit codes: 0 done, 2 a run, model or override that cannot be used (named in the message).
@@ -76,7 +78,7 @@ def load_policy(client: Any, run: Any) -> Any:
 
 
 def replay(run_id: str, overrides: list[str], uri: str = DEFAULT_URI, attempts: int | None = None,
-           gif: Path | None = None) -> dict[str, Any]:
+           gif: Path | None = None, per_attempt: Path | None = None) -> dict[str, Any]:
     """Evaluate the run's policy (see the module's text); returns its metrics and design."""
     import mlflow
     from mlflow.tracking import MlflowClient
@@ -87,16 +89,18 @@ def replay(run_id: str, overrides: list[str], uri: str = DEFAULT_URI, attempts: 
     previous = mlflow.get_tracking_uri()
     mlflow.set_tracking_uri(uri)  # models:/ URIs resolve against the current store
     try:
-        return _replay(MlflowClient(uri), run_id, overrides, attempts, gif)
+        return _replay(MlflowClient(uri), run_id, overrides, attempts, gif, per_attempt)
     finally:
         mlflow.set_tracking_uri(previous)
 
 
-def _replay(client: Any, run_id: str, overrides: list[str], attempts: int | None, gif: Path | None) -> dict[str, Any]:
+def _replay(client: Any, run_id: str, overrides: list[str], attempts: int | None, gif: Path | None,
+            per_attempt: Path | None) -> dict[str, Any]:
     """:func:`replay` once the store is the current one."""
     from mlflow.exceptions import MlflowException
 
     from kgad.algos import evaluate
+    from kgad.algos.evaluation import attempt_rows, eval_seeds
     from kgad.pipeline.cell import record_grasp
     from kgad.pipeline.envs import CellEnvs
     from kgad.pipeline.resolve import resolve_cell
@@ -117,11 +121,26 @@ def _replay(client: Any, run_id: str, overrides: list[str], attempts: int | None
                       workers=cfg.budget.eval_workers)
     report: dict[str, Any] = {"run_id": run_id, "attempts": episodes * grasps, **result.metrics(RUN.eval_prefix),
                               "design": res.design.as_dict(), "sources": dict(res.sources)}
+    if per_attempt is not None:  # the same attempts again, one process, a row each
+        report["per_attempt"] = str(write_rows(
+            attempt_rows(envs.make_eval, policy, eval_seeds(cfg.seed, episodes * grasps)), per_attempt))
     if gif is not None:
         report["gif"] = str(record_grasp(envs.make_eval, policy, gif, cfg.seed, progress=True, camera=cfg.sim.camera))
     print(f"kgad.replay: success {result.success_rate:.1%}, grasp reward {report[RUN.grasp_reward]:.3f}, "
           f"design {res.design.as_dict()}", file=sys.stderr, flush=True)
     return report
+
+
+def write_rows(rows: list[dict[str, Any]], path: Path) -> Path:
+    """``rows`` as a CSV file at ``path`` (its folder made), a column per key of the first row."""
+    import csv
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["seed"])
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
 
 
 def main(argv: list[str]) -> int:
@@ -131,6 +150,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("overrides", nargs="*", help="key=value of the run's config, e.g. design.force=30")
     parser.add_argument("--attempts", type=int, help="score this many attempts (default: the run's protocol)")
     parser.add_argument("--gif", type=Path, help="record one evaluation attempt as a GIF here")
+    parser.add_argument("--per-attempt", type=Path, metavar="CSV",
+                        help="also write each attempt's observation, choices and outcome here (a row each)")
     parser.add_argument("--tracking-uri", default=DEFAULT_URI, help=f"the tracking store (default {DEFAULT_URI})")
     args = parser.parse_args(argv)
     if args.attempts is not None and args.attempts < 1:
@@ -139,7 +160,7 @@ def main(argv: list[str]) -> int:
     from kgad.tracking.uri import StoreError
 
     try:
-        report = replay(args.run_id, args.overrides, args.tracking_uri, args.attempts, args.gif)
+        report = replay(args.run_id, args.overrides, args.tracking_uri, args.attempts, args.gif, args.per_attempt)
     except (ReplayError, DesignError, StoreError) as err:
         print(f"kgad.replay: error: {err}", file=sys.stderr)
         return USAGE_ERROR

@@ -86,3 +86,23 @@ def test_the_run_lists_its_policy_among_its_logged_models(logged):
     uri, run = logged
     outputs = MlflowClient(uri).get_run(run.info.run_id).outputs
     assert [m.model_id for m in outputs.model_outputs] == [run.data.tags[RUN.policy_model]]
+
+
+def test_the_per_attempt_rows_are_the_evaluations_attempts(logged, tmp_path):
+    """A row per evaluated attempt: their successes and rewards are the evaluation's, and each
+    names what the policy saw and chose (the object's yaw to the jaws, the skill env's choices)."""
+    import csv
+    import math
+
+    from kgad.envs.skill import CHOICES
+
+    uri, run = logged
+    report = replay(run.info.run_id, [], uri, per_attempt=tmp_path / "rows.csv")
+    with open(report["per_attempt"]) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == report["attempts"] and len({r["seed"] for r in rows}) == len(rows)
+    successes = sum(r["success"] == "True" for r in rows)
+    assert successes == pytest.approx(report[f"{RUN.eval_prefix}/success_rate"] * len(rows))
+    assert np.mean([float(r["reward"]) for r in rows]) == pytest.approx(report[RUN.grasp_reward])
+    assert all(abs(float(r["object_yaw_to_jaws"])) <= math.pi for r in rows)
+    assert {f"choice_{c}" for c in CHOICES} <= set(rows[0])

@@ -231,19 +231,27 @@ class EvalResult:
         return {f"{prefix}/{k}": v for k, v in values.items()}
 
 
+def eval_seeds(seed: int, n: int) -> list[int]:
+    """The seeds of an evaluation's ``n`` attempts from the run's ``seed``, in order."""
+    return [seed + EVAL_SEED_OFFSET + i for i in range(n)]
+
+
 def run_attempts(
     make_env: Callable[[], gym.Env], act: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
     reset: Callable[[], None] | None = None, on_attempt: Callable[[int], Any] | None = None,
+    record: list[tuple[np.ndarray, dict]] | None = None,
 ) -> tuple[list[Attempt], float]:
     """One grasp attempt per seed, in order: (their outcomes, seconds in the physics engine);
-    ``on_attempt(1)`` after each (progress). Run with one torch thread
-    (:func:`kgad.algos.runtime.torch_threads`): one small MLP call per step."""
+    ``on_attempt(1)`` after each (progress); ``record`` gets each attempt's first observation and
+    last info. Run with one torch thread (:func:`kgad.algos.runtime.torch_threads`): one small
+    MLP call per step."""
     env = make_env()
     physics0 = physics_time(env)
     max_slip = float(env.unwrapped.task.success.max_slip)  # type: ignore[attr-defined]
     out: list[Attempt] = []
     for s in seeds:
         obs, _ = env.reset(seed=int(s))
+        first = obs.copy()
         if reset is not None:
             reset()
         sums = dict.fromkeys(("reward", "task", "design", "action"), 0.0)
@@ -272,11 +280,32 @@ def run_attempts(
                 steps=steps,
             )
         )
+        if record is not None:
+            record.append((first, info))
         if on_attempt is not None:
             on_attempt(1)
     physics = physics_time(env) - physics0
     env.close()
     return out, physics
+
+
+def attempt_rows(make_env: Callable[[], gym.Env], policy: Callable[[TensorDict], TensorDict],
+                 seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """Each attempt of ``seeds`` as a row: its seed, what the policy observed before it (the
+    named components of :data:`kgad.envs.grasp.OBSERVATION`), the choices it made (the skill
+    env's ``choice_*``) and its outcome (:class:`Attempt`'s fields): where a policy fails."""
+    from dataclasses import asdict
+
+    from kgad.envs.grasp import OBSERVATION
+
+    record: list[tuple[np.ndarray, dict]] = []
+    reset = getattr(policy, "reset", None)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC), torch_threads(1):
+        attempts, _ = run_attempts(make_env, numpy_policy(policy), seeds, reset if callable(reset) else None,
+                                   record=record)
+    return [{"seed": int(s), **{k: float(v) for k, v in zip(OBSERVATION, obs, strict=True)},
+             **{k: float(v) for k, v in info.items() if k.startswith("choice_")}, **asdict(a)}
+            for s, a, (obs, info) in zip(seeds, attempts, record, strict=True)]
 
 
 def _run_attempts_one_thread(
@@ -318,7 +347,7 @@ def evaluate(
     per worker, they run in ``workers`` processes.
     """
     start = time.perf_counter()
-    seeds = [seed + EVAL_SEED_OFFSET + i for i in range(episodes * grasps)]
+    seeds = eval_seeds(seed, episodes * grasps)
     reset = getattr(policy, "reset", None)
     act = numpy_policy(policy)
     parallel = (

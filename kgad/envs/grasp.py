@@ -118,7 +118,11 @@ YAW_LIMIT = 0.5 * math.pi
 #: Physics steps per control step (20 Hz at 1/240 s).
 SUBSTEPS = 12
 
-OBS_DIM = 15
+#: The observation's components, in order (the paper's 15-D): the TCP's position and velocity, the
+#: fingers' opening, the object's position, roll and pitch, its yaw relative to the jaws, contacts.
+OBSERVATION = ("tcp_x", "tcp_y", "tcp_z", "tcp_vx", "tcp_vy", "tcp_vz", "finger_opening", "object_x", "object_y",
+               "object_z", "object_roll", "object_pitch", "object_yaw_to_jaws", "contact_left", "contact_right")
+OBS_DIM = len(OBSERVATION)
 ACTION_DIM = 5
 
 
