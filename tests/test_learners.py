@@ -58,7 +58,7 @@ def test_actor_stats_count_the_actions_at_the_tanh_bounds():
 
     from kgad.algos.offpolicy import actor_stats, deterministic_actor
 
-    net = deterministic_actor(3, 4, [8]).module
+    net = deterministic_actor(3, 4, [8], "tanh").module
     obs = torch.randn(32, 3)
     assert actor_stats(net, obs)["actor_saturation"] == 0.0  # it starts near zero
     with torch.no_grad():
@@ -67,3 +67,40 @@ def test_actor_stats_count_the_actions_at_the_tanh_bounds():
     assert stats["actor_saturation"] == pytest.approx(0.5)
     assert stats["actor_action_0"] == pytest.approx(1.0) and stats["actor_action_1"] == pytest.approx(-1.0)
     assert abs(stats["actor_action_2"]) < 0.5
+
+
+def test_inverted_gradients_shrink_towards_a_bound_and_reverse_beyond_it():
+    """Hausknecht & Stone's rule on three outputs: 0.5 pushed up (room 0.25 of the range left),
+    0.5 pushed down (0.75 left), 1.5 pushed up beyond the bound (reversed: back inside)."""
+    import torch
+
+    from kgad.algos.offpolicy import InvertedBound
+
+    x = torch.tensor([0.5, 0.5, 1.5], requires_grad=True)
+    out = InvertedBound()(x)
+    assert out.tolist() == [0.5, 0.5, 1.0]  # clamped to the bounds
+    out.backward(torch.tensor([-1.0, 1.0, -1.0]))  # the loss's gradient: descent raises, lowers, raises
+    assert x.grad.tolist() == pytest.approx([-0.25, 0.75, 0.25])
+
+
+@pytest.mark.parametrize("bound", ["invert", "tanh"])
+def test_a_deterministic_actor_stays_in_bounds_and_leaves_one_with_inverted_gradients(bound):
+    """Pushed up to the bound for 200 Adam steps, then down: with inverted gradients the actor
+    comes back (its gradient holds at the bound); with a tanh it stays (the gradient vanishes)."""
+    import torch
+
+    from kgad.algos.offpolicy import deterministic_actor
+
+    torch.manual_seed(0)
+    net = deterministic_actor(2, 1, [16], bound).module
+    obs = torch.randn(64, 2)
+    optim = torch.optim.Adam(net.parameters(), lr=0.05)
+    for sign in (-1.0, 1.0):  # the loss sign*action: first raise the action, then lower it
+        for _ in range(200):
+            optim.zero_grad()
+            (sign * net(obs)).mean().backward()
+            optim.step()
+        if sign < 0:
+            assert float(net(obs).min()) > 0.99 and float(net(obs).abs().max()) <= 1.0
+    lowered = float(net(obs).mean())
+    assert (lowered < 0.0) if bound == "invert" else (lowered > 0.9)

@@ -59,6 +59,11 @@ def test_an_off_policy_learner_that_could_not_learn_is_refused(typed_cfg, overri
         typed_cfg("algo=sac", "budget=paper", override)
 
 
+def test_an_unknown_actor_bound_is_refused_naming_the_allowed(typed_cfg):
+    with pytest.raises(ConfigError, match=r"algo.actor_bound='sigmoid' is not allowed: it must be one of invert, tanh"):
+        typed_cfg("algo=td3", "algo.actor_bound=sigmoid")
+
+
 def test_a_tracking_store_that_is_not_sqlite_is_refused(compose_cfg, tmp_path):
     corrupt = tmp_path / "m.db"
     corrupt.write_text("not a database\n")

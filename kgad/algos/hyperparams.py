@@ -71,9 +71,19 @@ class OffPolicyConfig:
     policy_noise: float = 0.2  #: TD3's target-policy smoothing noise std.
     noise_clip: float = 0.5  #: TD3's clip of that noise.
     policy_delay: int = 2  #: TD3's critic steps per actor step.
+    #: how TD3's and DDPG's deterministic actor keeps its action in [-1, 1] (SAC: its tanh-Gaussian):
+    #: ``invert``, a linear output clamped to the bounds whose gradient is scaled by the room left
+    #: towards the bound it points at and reversed beyond it (Hausknecht & Stone 2016's inverting
+    #: gradients, for bounded parameterized actions); ``tanh``, a tanh output, whose gradient
+    #: vanishes at the bounds: there the actor can stay for good (train/actor_saturation).
+    actor_bound: str = "invert"
     #: MLP widths of actor and critics (PPO's, so the learners compare on one network size).
     hidden_sizes: list[int] = field(default_factory=lambda: [64, 64])
     torch_threads: int = 1  #: intra-op torch threads while training (kgad.algos.runtime.torch_threads).
+
+
+#: The ways a deterministic actor keeps its action in bounds (OffPolicyConfig.actor_bound).
+ACTOR_BOUNDS = ("invert", "tanh")
 
 
 def check_workers(frames_per_batch: int, workers: int) -> None:
@@ -138,6 +148,8 @@ def check_hyperparams(algo: PPOConfig | OffPolicyConfig, total_frames: int) -> N
     if not algo.hidden_sizes or any(int(w) < 1 for w in algo.hidden_sizes):
         raise _bad("hidden_sizes", list(algo.hidden_sizes), "it must list one or more layer widths, each >= 1")
     if isinstance(algo, OffPolicyConfig):
+        if algo.actor_bound not in ACTOR_BOUNDS:
+            raise _bad("actor_bound", algo.actor_bound, f"it must be one of {', '.join(ACTOR_BOUNDS)}")
         if algo.init_random_frames >= total_frames:
             raise _bad("init_random_frames", algo.init_random_frames,
                        f"it must be below budget.total_frames={total_frames}, or the learner never takes a "

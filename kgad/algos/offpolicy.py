@@ -9,8 +9,12 @@ its loss, then the target networks by Polyak averaging (``SoftUpdate``, tau).
 
 The policy interface is the one PPO has: an actor that maps ``"observation"`` to ``"action"`` in
 [-1, 1]^act_dim. SAC's actor is the tanh-Gaussian of :func:`kgad.algos.ppo.build_actor` (its
-deterministic action is the tanh of its mean); TD3's and DDPG's is a deterministic MLP with a
-tanh output, explored with additive Gaussian noise (:class:`kgad.algos.collect.NoisyAction`).
+deterministic action is the tanh of its mean); TD3's and DDPG's is a deterministic MLP, explored
+with additive Gaussian noise (:class:`kgad.algos.collect.NoisyAction`), its output kept in bounds by
+inverted gradients (``algo.actor_bound=invert``, the default) or a tanh (``tanh``). With a tanh the
+actor of a grasp attempt's choices ran onto the bounds within its first updates and stayed there
+(every component's mean at +-1 from 1,024 attempts on: ``train/actor_saturation``,
+``train/actor_action_<k>``), where the tanh's gradient vanishes.
 Collection, in one or several worker processes, is :mod:`kgad.algos.collect`.
 """
 
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import torch
@@ -28,17 +33,42 @@ from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import DDPGLoss, SACLoss, SoftUpdate, TD3Loss
 
 from kgad.algos.collect import NoisyAction, PhysicsClock, collection_policy, make_collector, running
-from kgad.algos.hyperparams import OFF_POLICY, OffPolicyConfig
+from kgad.algos.hyperparams import ACTOR_BOUNDS, OFF_POLICY, OffPolicyConfig
 from kgad.algos.ppo import TrainResult, build_actor, small_output, tanh_sampler, training_bar, training_env
 
-#: |action| above this is at the tanh's bound, where the actor's gradient vanishes (train/actor_saturation)
+#: |action| above this is at a bound (train/actor_saturation); a tanh's gradient vanishes there
 SATURATED = 0.999
+
+
+class _InvertedGradients(torch.autograd.Function):
+    """Forward: ``x`` clamped to [-1, 1]. Backward: the gradient scaled by the room left towards
+    the bound the descent step points at, ``(1 - x) / 2`` up and ``(x + 1) / 2`` down, so it
+    shrinks near a bound and reverses beyond it (the inverting gradients of Hausknecht & Stone,
+    "Deep reinforcement learning in parameterized action space", ICLR 2016)."""
+
+    @staticmethod
+    def forward(ctx: Any, x: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(x)
+        return x.clamp(-1.0, 1.0)
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> torch.Tensor:
+        (x,) = ctx.saved_tensors
+        up = grad < 0  # a descent step (-grad) raises x
+        return grad * torch.where(up, (1.0 - x) / 2.0, (x + 1.0) / 2.0)
+
+
+class InvertedBound(nn.Module):
+    """The actor's output layer of ``actor_bound=invert`` (:class:`_InvertedGradients`)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return _InvertedGradients.apply(x)
 
 
 def actor_stats(net: nn.Module, observation: torch.Tensor) -> dict[str, float]:
     """A deterministic actor on ``observation``: ``actor_saturation``, the share of its action
-    components at its tanh's bounds (an actor there no longer moves with its gradient), and
-    ``actor_action_<k>``, each component's mean (which bound, and where it settles)."""
+    components at a bound, and ``actor_action_<k>``, each component's mean (which bound, and
+    where it settles)."""
     with torch.no_grad():
         action = net(observation)
         action = action.reshape(-1, action.shape[-1])
@@ -47,12 +77,15 @@ def actor_stats(net: nn.Module, observation: torch.Tensor) -> dict[str, float]:
     return out
 
 
-def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int]) -> TensorDictModule:
-    """``observation -> action`` in [-1, 1]: an MLP with a tanh output (TD3, DDPG), starting near 0
-    (:func:`kgad.algos.ppo.small_output`)."""
+def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int], bound: str = "invert") -> TensorDictModule:
+    """``observation -> action`` in [-1, 1] (TD3, DDPG): an MLP starting near 0
+    (:func:`kgad.algos.ppo.small_output`) with the output layer ``bound`` names
+    (:data:`kgad.algos.hyperparams.ACTOR_BOUNDS`)."""
+    if bound not in ACTOR_BOUNDS:
+        raise ValueError(f"algo.actor_bound={bound!r} is not allowed: it must be one of {', '.join(ACTOR_BOUNDS)}")
     net = nn.Sequential(
         small_output(MLP(in_features=obs_dim, out_features=act_dim, num_cells=list(hidden), activation_class=nn.ReLU)),
-        nn.Tanh(),
+        InvertedBound() if bound == "invert" else nn.Tanh(),
     )
     return TensorDictModule(net, in_keys=["observation"], out_keys=["action"])
 
@@ -94,7 +127,7 @@ def train_offpolicy(
         loss = SACLoss(actor, qvalue, num_qvalue_nets=2, action_spec=env.action_spec, alpha_init=cfg.alpha_init,
                        loss_function="l2", delay_qvalue=True)
     else:
-        actor = deterministic_actor(obs_dim, act_dim, hidden)
+        actor = deterministic_actor(obs_dim, act_dim, hidden, cfg.actor_bound)
         sampler = NoisyAction(actor.module, cfg.exploration_sigma)
         if cfg.name == "td3":
             loss = TD3Loss(actor, qvalue, action_spec=env.action_spec, num_qvalue_nets=2,
