@@ -1,6 +1,6 @@
 # @package _global_
 # How TD3's and DDPG's deterministic actor keeps the grasp choices in bounds: a tanh output, whose
-# gradient vanishes at the bounds, or inverted gradients (Hausknecht & Stone 2016; the default).
+# gradient vanishes at the bounds (the default), or inverted gradients (Hausknecht & Stone 2016).
 # The egg with knowledge (the prior alone places every attempt), so a learner that keeps its prior
 # scores the prior's reward: with a tanh, TD3 ran onto the bounds within 1,024 attempts and stayed
 # there (train/actor_saturation, train/actor_action_<k>), 1.3 per grasp below the prior. One seed

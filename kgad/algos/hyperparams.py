@@ -72,11 +72,12 @@ class OffPolicyConfig:
     noise_clip: float = 0.5  #: TD3's clip of that noise.
     policy_delay: int = 2  #: TD3's critic steps per actor step.
     #: how TD3's and DDPG's deterministic actor keeps its action in [-1, 1] (SAC: its tanh-Gaussian):
-    #: ``invert``, a linear output clamped to the bounds whose gradient is scaled by the room left
-    #: towards the bound it points at and reversed beyond it (Hausknecht & Stone 2016's inverting
-    #: gradients, for bounded parameterized actions); ``tanh``, a tanh output, whose gradient
-    #: vanishes at the bounds: there the actor can stay for good (train/actor_saturation).
-    actor_bound: str = "invert"
+    #: ``tanh``, a tanh output (the algorithms' reference code), whose gradient vanishes at the
+    #: bounds, so an actor there can stay for good (train/actor_saturation); ``invert``, a linear
+    #: output clamped to the bounds whose gradient is scaled by the room left towards the bound it
+    #: points at and reversed beyond it (Hausknecht & Stone 2016's inverting gradients, for
+    #: bounded parameterized actions). experiment=skill_actor_bound compares them.
+    actor_bound: str = "tanh"
     #: MLP widths of actor and critics (PPO's, so the learners compare on one network size).
     hidden_sizes: list[int] = field(default_factory=lambda: [64, 64])
     torch_threads: int = 1  #: intra-op torch threads while training (kgad.algos.runtime.torch_threads).

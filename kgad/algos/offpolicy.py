@@ -11,10 +11,10 @@ The policy interface is the one PPO has: an actor that maps ``"observation"`` to
 [-1, 1]^act_dim. SAC's actor is the tanh-Gaussian of :func:`kgad.algos.ppo.build_actor` (its
 deterministic action is the tanh of its mean); TD3's and DDPG's is a deterministic MLP, explored
 with additive Gaussian noise (:class:`kgad.algos.collect.NoisyAction`), its output kept in bounds by
-inverted gradients (``algo.actor_bound=invert``, the default) or a tanh (``tanh``). With a tanh the
-actor of a grasp attempt's choices ran onto the bounds within its first updates and stayed there
-(every component's mean at +-1 from 1,024 attempts on: ``train/actor_saturation``,
-``train/actor_action_<k>``), where the tanh's gradient vanishes.
+a tanh (``algo.actor_bound=tanh``, the default) or by inverted gradients (``invert``). With a tanh
+the actor of a grasp attempt's choices ran onto the bounds within its first updates and stayed
+there (``train/actor_saturation``, ``train/actor_action_<k>``); with inverted gradients it moved
+between the bounds, at the same reward (docs/results.md, experiment=skill_actor_bound).
 Collection, in one or several worker processes, is :mod:`kgad.algos.collect`.
 """
 
@@ -77,7 +77,7 @@ def actor_stats(net: nn.Module, observation: torch.Tensor) -> dict[str, float]:
     return out
 
 
-def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int], bound: str = "invert") -> TensorDictModule:
+def deterministic_actor(obs_dim: int, act_dim: int, hidden: list[int], bound: str = "tanh") -> TensorDictModule:
     """``observation -> action`` in [-1, 1] (TD3, DDPG): an MLP starting near 0
     (:func:`kgad.algos.ppo.small_output`) with the output layer ``bound`` names
     (:data:`kgad.algos.hyperparams.ACTOR_BOUNDS`)."""
