@@ -104,3 +104,39 @@ def test_a_deterministic_actor_stays_in_bounds_and_leaves_one_with_inverted_grad
             assert float(net(obs).min()) > 0.99 and float(net(obs).abs().max()) <= 1.0
     lowered = float(net(obs).mean())
     assert (lowered < 0.0) if bound == "invert" else (lowered > 0.9)
+
+
+@pytest.mark.parametrize("name", ["td3"])
+def test_two_collection_workers_learn_with_the_weights_they_are_sent(name):
+    """Frames collected by 2 worker processes: the policy still learns, and the workers act with
+    the learner's new weights (their last batch's episodes end near the target, which a worker
+    that kept the initial weights would not do). PPO with 2 workers: tests/test_normalize.py,
+    where the workers must also act with the learner's normalisation statistics."""
+    overrides, frames, batch = SETUPS[name]
+    result = train(PointMass, {"name": name, **overrides}, total_frames=frames, frames_per_batch=batch, seed=0,
+                   workers=2, progress=False)
+    assert result.frames == frames
+    assert final_distance(result.actor) < 0.1
+    # the episodes the workers collect end at the target more often in the last third of training
+    # than in the first: a worker that kept the initial weights would stay at the random rate
+    early, _, late = thirds("train/success_rate", result)
+    assert late >= early + 0.3
+
+
+def test_an_unknown_learner_is_refused_naming_the_allowed():
+    with pytest.raises(ValueError, match="ppo, sac, td3, ddpg"):
+        train(PointMass, {"name": "a2c"}, total_frames=8, frames_per_batch=8, seed=0)
+
+
+@pytest.mark.parametrize("name", ["ppo", "sac"])
+def test_the_same_seed_replays_the_same_training(name):
+    overrides, _, batch = SETUPS[name]
+    algo = {"name": name, **overrides} | ({"init_random_frames": batch // 2} if name != "ppo" else {})
+
+    def run(seed: int):
+        return train(PointMass, algo, total_frames=2 * batch, frames_per_batch=batch, seed=seed,
+                     progress=False).curves["train/step_reward"]
+
+    first = run(3)
+    assert run(3) == first
+    assert run(4) != first
