@@ -155,7 +155,7 @@ def _wait_for(predicate, proc: subprocess.Popen[str], timeout: float = 300.0):
     """Poll ``predicate()`` until it returns something truthy (the process must stay alive)."""
     deadline = time.monotonic() + timeout
     while not (found := predicate()):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1][-3000:]
+        assert proc.poll() is None and time.monotonic() < deadline, (proc.communicate()[1] or "")[-3000:]
         time.sleep(0.3)
     return found
 
@@ -211,6 +211,38 @@ def test_a_killed_cell_is_told_from_a_live_one_and_reaped(tmp_path):
     assert [r.info.status for r in runs.values() if r.info.run_id != victim.info.run_id] == ["RUNNING"]
     live.kill()
     live.wait()
+
+
+@pytest.mark.slow
+def test_a_cell_stopped_by_sigterm_in_its_first_batch_exits_and_ends_its_run_killed(tmp_path):
+    """Stopped before its first batch came back (no weights sent to the workers yet), the cell
+    printed that its run ends KILLED, then hung for ever at the interpreter's exit: the signal's
+    traceback kept the collector alive, and its weight-sync scheme's ``__del__`` waited on a queue
+    thread that could not start any more. With its progress bars, as a user runs it: quiet=true did
+    not hang."""
+    args = [sys.executable, "-m", "kgad.run", "budget=smoke", "budget.total_frames=1600",
+            "budget.frames_per_batch=1600", "budget.train_workers=2", "sim.arm=floating", "sim.gif=false",
+            f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.experiment=sweep"]
+    log = tmp_path / "stderr.txt"  # read as it comes: the training bar says the collector is built
+    with log.open("w") as stderr:
+        cell = subprocess.Popen(args, cwd=tmp_path, text=True, stdout=subprocess.DEVNULL, stderr=stderr)
+    _wait_for(lambda: "train ppo" in log.read_text(), cell)
+    workers = [p for p in psutil.Process(cell.pid).children() if "spawn_main" in " ".join(p.cmdline())]
+    assert len(workers) == 2
+    time.sleep(5)  # the workers are stepping their envs: the first batch (1,600 attempts) is far off
+    assert not _training(tmp_path)
+    cell.send_signal(signal.SIGTERM)
+    try:
+        cell.wait(timeout=90)
+    except subprocess.TimeoutExpired:
+        cell.kill()
+        pytest.fail(f"the stopped cell did not exit within 90 s: {log.read_text()[-2000:]}")
+    err = log.read_text()
+    assert cell.returncode == 128 + signal.SIGTERM, err[-3000:]
+    _, alive = psutil.wait_procs(workers, timeout=30)
+    assert not alive, f"worker processes left running: {alive}"
+    (run,) = all_runs(tmp_path)
+    assert run.info.status == "KILLED" and "SIGTERM" in run.data.tags["error"]
 
 
 @pytest.mark.slow

@@ -176,11 +176,16 @@ def make_collector(
 
 @contextmanager
 def running(collector: Collector | MultiSyncCollector) -> Iterator[None]:
-    """Shut the collector (and its worker processes) down when the block ends, also on an error."""
+    """Shut the collector (and its worker processes) down when the block ends, also on an error,
+    and its weight-sync schemes with it: ``MultiSyncCollector.shutdown`` leaves them to their
+    ``__del__``, which starts a queue's feeder thread; when a signal's traceback keeps the
+    collector alive until the interpreter exits, that thread never starts and the process hangs."""
     try:
         yield
     finally:
         collector.shutdown()
+        for scheme in (getattr(collector, "_weight_sync_schemes", None) or {}).values():
+            scheme.shutdown()  # idempotent: the scheme's own __del__ then does nothing
 
 
 class PhysicsClock:
