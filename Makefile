@@ -63,11 +63,13 @@ bench-sweep: $(STAMP)  ## a smoke sweep's cells per hour under joblib (2 workers
 	$(PY) -m kgad.tools.bench.sweep --cells 4 --jobs 2 --rounds 2
 
 RESULTS := docs/results.md
-TABLES := ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms skill_learners skill_actor_bound skill_short_prior
-CURVES := skill_arms skill_learners skill_actor_bound skill_short_prior
+TABLES := ppo_tasks mechanisms ppo_lr ppo_search ppo_baseline skill_arms skill_learners skill_actor_bound skill_short_prior skill_anneal_lr
+CURVES := skill_arms skill_learners skill_actor_bound skill_short_prior skill_anneal_lr
 # runs of another experiment that a table shows beside its own (kgad.reports.tables --also): PPO's
 # skill_arms cells at skill_learners' task and budget, not run twice
 ALSO_skill_learners := --also skill_arms
+# the constant-rate egg cells beside the annealed ones
+ALSO_skill_anneal_lr := --also skill_arms
 
 reproduce-tables: $(STAMP)  ## import the archived runs (experiments/runs/*.jsonl) into $(TRACKING_URI), then rewrite the tables of docs/results.md from its runs (kgad.reports.tables)
 	if ls experiments/runs/*.jsonl >/dev/null 2>&1; then $(PY) -m kgad.tracking.archive import experiments/runs/*.jsonl --tracking-uri $(TRACKING_URI); fi

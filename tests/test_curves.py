@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from kgad.reports import curves
+from kgad.reports import curves, tables
 from kgad.tracking import store
 from kgad.tracking.contract import RUN
 
@@ -78,6 +78,20 @@ def test_the_results_page_has_the_markers_make_reproduce_tables_writes_the_curve
     for name in names:
         begin, end = curves.curve_markers(name)
         assert begin in page and end in page and page.index(begin) < page.index(end), name
+
+
+def test_a_run_from_before_a_setting_existed_is_a_seed_of_its_default_arm_not_an_arm_of_its_own(tmp_path):
+    """algo.anneal_lr was added after skill_arms' first seeds were archived: those runs lack it,
+    and counted as a third arm beside the new runs at its default (False) and off it (True)."""
+    uri = f"sqlite:///{tmp_path}/c.db"
+    _log(uri, "off", 1, [(0, 0.0, -5.0), (2000, 1.0, 6.0)])  # an older run: no algo.anneal_lr
+    _log(uri, "off", 2, [(0, 0.0, -5.0), (2000, 1.0, 6.0)], params={"algo.anneal_lr": "False"})
+    _log(uri, "off", 3, [(0, 0.0, -5.0), (2000, 0.5, 3.0)], params={"algo.anneal_lr": "True"})
+    table = curves.arms(uri, "arms")
+    assert [(a.settings, sorted(c.seed for c in a.curves)) for a in table] == [
+        ({"algo.anneal_lr": "False"}, ["1", "2"]), ({"algo.anneal_lr": "True"}, ["3"])]
+    assert [(r.group["algo.anneal_lr"], r.seeds) for r in tables.rows(uri, "arms")] == [
+        ("False", ["1", "2"]), ("True", ["3"])]
 
 
 def test_cells_that_differ_in_a_setting_beyond_the_tags_are_separate_arms_not_seeds(tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from kgad.algos import LEARNERS, train
 from kgad.algos.evaluation import numpy_policy
@@ -140,3 +141,22 @@ def test_the_same_seed_replays_the_same_training(name):
     first = run(3)
     assert run(3) == first
     assert run(4) != first
+
+
+def test_an_annealed_learning_rate_falls_linearly_to_one_update_s_share_and_reaches_the_optimizer():
+    """anneal_lr: update k of K steps with lr (1 - k / K), from lr down to lr / K; without it every
+    update steps with lr. The optimizer's rate is what the curve records, and it changes what is learned."""
+    overrides, _, batch = SETUPS["ppo"]
+
+    def run(anneal: bool):
+        return train(PointMass, {"name": "ppo", **overrides, "anneal_lr": anneal}, total_frames=4 * batch,
+                     frames_per_batch=batch, seed=3, progress=False)
+
+    annealed, constant = run(True), run(False)
+    lr = overrides["lr"]
+    assert [v for _, v in annealed.curves["train/lr"]] == pytest.approx([lr, 0.75 * lr, 0.5 * lr, 0.25 * lr])
+    assert [v for _, v in constant.curves["train/lr"]] == pytest.approx([lr] * 4)
+    # the first update is the same; the later, smaller steps leave different weights
+    assert annealed.curves["train/loss_objective"][0] == constant.curves["train/loss_objective"][0]
+    pairs = zip(annealed.actor.parameters(), constant.actor.parameters(), strict=True)
+    assert any(not torch.equal(a, b) for a, b in pairs)

@@ -23,6 +23,11 @@ class PPOConfig:
 
     name: str = "ppo"  #: algorithm name (tag `algo`).
     lr: float = 0.005  #: Adam learning rate (the paper's 0.5%).
+    #: anneal the learning rate linearly from ``lr`` at the first update to ``lr / updates`` at the
+    #: last (cleanrl's and the PPO paper's Atari schedule; the paper gives a constant rate): late
+    #: updates then take smaller steps. experiment=skill_anneal_lr tries it where a constant rate
+    #: lost a learned grasp in the last updates (the egg's off arm, seed 3).
+    anneal_lr: bool = False
     minibatch_size: int = 256  #: transitions per gradient step (the paper's 256; one larger than the batch takes the whole batch).
     num_epochs: int = 4  #: passes over each collected batch.
     gamma: float = 0.99  #: discount factor.

@@ -152,6 +152,12 @@ def build_actor(
     )
 
 
+def annealed_lr(cfg: PPOConfig, update: int, updates: int) -> float:
+    """The learning rate of update ``update`` (0-based) of ``updates``: ``cfg.lr``, or with
+    ``cfg.anneal_lr`` the linear schedule from ``cfg.lr`` down to ``cfg.lr / updates``."""
+    return cfg.lr * (1.0 - update / updates) if cfg.anneal_lr else cfg.lr
+
+
 def train_ppo(
     make_env: Callable[[], gym.Env],
     cfg: PPOConfig,
@@ -209,8 +215,9 @@ def train_ppo(
     bar = training_bar("ppo", total_frames, progress)
     tic = time.perf_counter()
     n_minibatches = max(1, frames_per_batch // cfg.minibatch_size)
+    updates = -(-total_frames // frames_per_batch)  # the collector's batches, the last one included
     with running(collector):  # the workers stop whatever happens
-        for data in collector:
+        for update, data in enumerate(collector):
             collected = time.perf_counter()
             result.collect_time += collected - tic
             result.record_batch(data, clock)
@@ -219,7 +226,9 @@ def train_ppo(
 
             # --- PPO update: the behaviour policy's log-probabilities of the collected actions (one
             # batched call), advantages recomputed each epoch, minibatches without replacement
-            stats: dict[str, float] = {}
+            stats: dict[str, float] = {"lr": annealed_lr(cfg, update, updates)}
+            for group in optim.param_groups:
+                group["lr"] = stats["lr"]
             with torch.no_grad():
                 data[log_prob_key] = actor.get_dist(data).log_prob(data["action"])
             for _ in range(cfg.num_epochs):

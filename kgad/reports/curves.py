@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from kgad.reports.readme import markers, write_between
-from kgad.reports.tables import GROUP_TAGS, setting_text, split_params, study_runs, tag_text
+from kgad.reports.tables import GROUP_TAGS, param, setting_text, split_params, study_runs, tag_text
 from kgad.tracking.contract import RUN
 from kgad.tracking.uri import DEFAULT_URI
 
@@ -151,7 +151,7 @@ def arms(uri: str, experiment: str, parent: str | None = None, also: tuple[str, 
         steps = sorted(set(history[RUN.success_rate]) & set(history[RUN.grasp_reward]))
         if len(steps) < 2:
             continue  # no learning curve (eval_every 0)
-        key = (*(run.data.tags.get(t, "") for t in GROUP_TAGS), *(run.data.params.get(p, "") for p in split))
+        key = (*(run.data.tags.get(t, "") for t in GROUP_TAGS), *(param(run, p) for p in split))
         groups.setdefault(key, []).append(Curve(
             seed=run.data.tags.get(RUN.seed, "?"), steps=tuple(steps),
             success=tuple(history[RUN.success_rate][s] for s in steps),

@@ -30,12 +30,17 @@ from typing import Any
 
 import numpy as np
 
+from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig
 from kgad.reports.readme import markers, write_between
 from kgad.tracking.contract import RUN, result_independent
 from kgad.tracking.uri import DEFAULT_URI
 
 #: The tags that make a row: cells that differ only in their seed are replicates.
 GROUP_TAGS: tuple[str, ...] = (RUN.task, RUN.algo, RUN.kg_prior, RUN.mechanisms, RUN.budget, RUN.parameter, RUN.value)
+#: Parameters added to the schema after runs were archived, and the value the older runs (which
+#: lack them) ran with: their default then, so they group with the new runs at that default.
+LATER_PARAMS: dict[str, str] = {"algo.anneal_lr": str(PPOConfig.anneal_lr),
+                                "algo.actor_bound": OffPolicyConfig.actor_bound}
 #: The learner's grasp reward minus the base controller's alone, per run (both are scored on the
 #: same attempts, so the difference is paired): what the trained policy adds to what it inherits.
 ADDED = "derived/added_grasp_reward"
@@ -150,7 +155,7 @@ def rows(uri: str, experiment: str, parent: str | None = None, also: tuple[str, 
     names = (*GROUP_TAGS, *split)
     groups: dict[tuple[str, ...], list] = {}
     for run in found_runs:
-        key = (*(run.data.tags.get(t, "") for t in GROUP_TAGS), *(run.data.params.get(p, "") for p in split))
+        key = (*(run.data.tags.get(t, "") for t in GROUP_TAGS), *(param(run, p) for p in split))
         groups.setdefault(key, []).append(run)
     out = []
     for key in sorted(groups):
@@ -201,10 +206,15 @@ def _replicate(name: str) -> bool:
     return name == "seed" or result_independent(name)
 
 
+def param(run: Any, name: str) -> str:
+    """A run's logged parameter; one it lacks, from an older schema: its :data:`LATER_PARAMS`
+    value, else ""."""
+    return run.data.params.get(name, LATER_PARAMS.get(name, ""))
+
+
 def split_params(runs: list) -> list[str]:
     """The logged parameters (sorted) that take more than one value among runs sharing their
-    GROUP_TAGS (a run that lacks one, from an older schema, counts as the value ""): what a sweep
-    varied beyond the tags. A parameter that follows the tags (the resolved design follows the
+    GROUP_TAGS (a run's value by :func:`param`): what a sweep varied beyond the tags. A parameter that follows the tags (the resolved design follows the
     task) adds no column; the seed never splits."""
     by_tags: dict[tuple[str, ...], list] = {}
     for run in runs:
@@ -212,7 +222,7 @@ def split_params(runs: list) -> list[str]:
     split: set[str] = set()
     for group in by_tags.values():
         for name in set().union(*(r.data.params for r in group)):
-            if not _replicate(name) and len({r.data.params.get(name, "") for r in group}) > 1:
+            if not _replicate(name) and len({param(r, name) for r in group}) > 1:
                 split.add(name)
     return sorted(split)
 
