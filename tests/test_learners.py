@@ -160,3 +160,24 @@ def test_an_annealed_learning_rate_falls_linearly_to_one_update_s_share_and_reac
     assert annealed.curves["train/loss_objective"][0] == constant.curves["train/loss_objective"][0]
     pairs = zip(annealed.actor.parameters(), constant.actor.parameters(), strict=True)
     assert any(not torch.equal(a, b) for a, b in pairs)
+
+
+def test_ppo_logs_how_far_each_update_moves_the_policy_and_a_larger_rate_moves_it_further():
+    """train/kl_approx and train/clip_fraction per batch (means over its gradient steps): the
+    signs of an update that overshoots, which the loss curves alone do not show."""
+    overrides, _, batch = SETUPS["ppo"]
+
+    def run(lr: float):
+        return train(PointMass, {"name": "ppo", **overrides, "lr": lr}, total_frames=3 * batch,
+                     frames_per_batch=batch, seed=5, progress=False).curves
+
+    small, large = run(1e-4), run(3e-2)
+    for curves in (small, large):
+        assert all(0.0 <= v <= 1.0 for _, v in curves["train/clip_fraction"])
+        assert all(v <= 1.0 for _, v in curves["train/explained_variance"])
+        assert len(curves["train/kl_approx"]) == 3
+    def mean(curves, name: str) -> float:
+        return float(np.mean([abs(v) for _, v in curves[name]]))
+
+    assert mean(large, "train/kl_approx") > 10 * mean(small, "train/kl_approx")
+    assert mean(large, "train/clip_fraction") > mean(small, "train/clip_fraction")

@@ -152,6 +152,14 @@ def build_actor(
     )
 
 
+#: ClipPPOLoss's outputs logged per batch as ``train/<name>``, each the mean over the batch's
+#: gradient steps: the losses, the share of ratios clipped, the approximate KL from the behaviour
+#: policy, the policy's entropy and the critic's explained variance (an update that moves the
+#: policy too far shows as a jump in clip_fraction and kl_approx).
+DIAGNOSTICS: tuple[str, ...] = ("loss_objective", "loss_critic", "loss_entropy", "clip_fraction", "kl_approx",
+                                "entropy", "explained_variance")
+
+
 def annealed_lr(cfg: PPOConfig, update: int, updates: int) -> float:
     """The learning rate of update ``update`` (0-based) of ``updates``: ``cfg.lr``, or with
     ``cfg.anneal_lr`` the linear schedule from ``cfg.lr`` down to ``cfg.lr / updates``."""
@@ -227,6 +235,7 @@ def train_ppo(
             # --- PPO update: the behaviour policy's log-probabilities of the collected actions (one
             # batched call), advantages recomputed each epoch, minibatches without replacement
             stats: dict[str, float] = {"lr": annealed_lr(cfg, update, updates)}
+            sums: dict[str, float] = {}  # DIAGNOSTICS summed over the batch's gradient steps
             for group in optim.param_groups:
                 group["lr"] = stats["lr"]
             with torch.no_grad():
@@ -244,9 +253,10 @@ def train_ppo(
                     nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
                     optim.step()
                     result.gradient_steps += 1
-                    for key in ("loss_objective", "loss_critic", "loss_entropy"):
+                    for key in DIAGNOSTICS:
                         if key in losses.keys():
-                            stats[key] = losses[key].item()
+                            sums[key] = sums.get(key, 0.0) + losses[key].item()
+            stats |= {key: total / (cfg.num_epochs * n_minibatches) for key, total in sums.items()}
             collector.update_policy_weights_()
             tic = result.end_batch(stats, collected, on_batch, bar)
     bar.close()
