@@ -229,7 +229,7 @@ def test_a_cell_stopped_by_sigterm_in_its_first_batch_exits_and_ends_its_run_kil
     _wait_for(lambda: "train ppo" in log.read_text(), cell)
     workers = [p for p in psutil.Process(cell.pid).children() if "spawn_main" in " ".join(p.cmdline())]
     assert len(workers) == 2
-    time.sleep(5)  # the workers are stepping their envs: the first batch (1,600 attempts) is far off
+    time.sleep(1)  # the workers are stepping their envs: the first batch (1,600 attempts) is far off
     assert not _training(tmp_path)
     cell.send_signal(signal.SIGTERM)
     try:
