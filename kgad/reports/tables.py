@@ -214,8 +214,9 @@ def param(run: Any, name: str) -> str:
 
 def split_params(runs: list) -> list[str]:
     """The logged parameters (sorted) that take more than one value among runs sharing their
-    GROUP_TAGS (a run's value by :func:`param`): what a sweep varied beyond the tags. A parameter that follows the tags (the resolved design follows the
-    task) adds no column; the seed never splits."""
+    GROUP_TAGS (a run's value by :func:`param`): what a sweep varied beyond the tags. A parameter
+    that follows the tags (the resolved design follows the task) adds no column; the seed never
+    splits."""
     by_tags: dict[tuple[str, ...], list] = {}
     for run in runs:
         by_tags.setdefault(tuple(run.data.tags.get(t, "") for t in GROUP_TAGS), []).append(run)
