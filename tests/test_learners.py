@@ -176,6 +176,7 @@ def test_ppo_logs_how_far_each_update_moves_the_policy_and_a_larger_rate_moves_i
         assert all(0.0 <= v <= 1.0 for _, v in curves["train/clip_fraction"])
         assert all(v <= 1.0 for _, v in curves["train/explained_variance"])
         assert len(curves["train/kl_approx"]) == 3
+
     def mean(curves, name: str) -> float:
         return float(np.mean([abs(v) for _, v in curves[name]]))
 

@@ -235,7 +235,8 @@ def test_a_cell_stopped_by_sigterm_in_its_first_batch_exits_and_ends_its_run_kil
     try:
         cell.wait(timeout=90)
     except subprocess.TimeoutExpired:
-        cell.kill()
+        for proc in [cell, *workers]:
+            proc.kill()
         pytest.fail(f"the stopped cell did not exit within 90 s: {log.read_text()[-2000:]}")
     err = log.read_text()
     assert cell.returncode == 128 + signal.SIGTERM, err[-3000:]
