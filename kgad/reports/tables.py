@@ -30,17 +30,12 @@ from typing import Any
 
 import numpy as np
 
-from kgad.algos.hyperparams import OffPolicyConfig, PPOConfig
 from kgad.reports.readme import markers, write_between
-from kgad.tracking.contract import RUN, result_independent
+from kgad.tracking.contract import LATER_PARAMS, RUN, result_independent
 from kgad.tracking.uri import DEFAULT_URI
 
 #: The tags that make a row: cells that differ only in their seed are replicates.
 GROUP_TAGS: tuple[str, ...] = (RUN.task, RUN.algo, RUN.kg_prior, RUN.mechanisms, RUN.budget, RUN.parameter, RUN.value)
-#: Parameters added to the schema after runs were archived, and the value the older runs (which
-#: lack them) ran with: their default then, so they group with the new runs at that default.
-LATER_PARAMS: dict[str, str] = {"algo.anneal_lr": str(PPOConfig.anneal_lr),
-                                "algo.actor_bound": OffPolicyConfig.actor_bound}
 #: The learner's grasp reward minus the base controller's alone, per run (both are scored on the
 #: same attempts, so the difference is paired): what the trained policy adds to what it inherits.
 ADDED = "derived/added_grasp_reward"

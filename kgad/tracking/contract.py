@@ -117,6 +117,13 @@ RUN = RunContract()
 RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.eval_workers", "sim.gif", "sim.camera")
 
 
+#: Config keys (params) added after runs were archived, and the value the older runs (which lack
+#: them) ran with: the behaviour before the option existed, so the tables group them with the new
+#: runs at that value (:func:`kgad.reports.tables.param`). A record of the past, not the schema's
+#: current default (which may change later).
+LATER_PARAMS: dict[str, str] = {"algo.anneal_lr": "False", "algo.actor_bound": "tanh"}
+
+
 def result_independent(key: str) -> bool:
     """Whether the config key ``key`` (dotted) is, or lies below, one of :data:`RESULT_INDEPENDENT`."""
     return any(key == k or key.startswith(k + ".") for k in RESULT_INDEPENDENT)
