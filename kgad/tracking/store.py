@@ -375,6 +375,10 @@ class Claimed(RuntimeError):
 #: Seconds a claim waits before it looks for rivals: a rival that took its claim time first but had
 #: not yet reached the store is seen then.
 CLAIM_SETTLE_S = 1.0
+#: a run of the cell that FINISHED this many seconds before a claim, or after it, holds the cell
+#: too: the other sweep's cell ended while this one was starting (an older one is a rerun's
+#: business: resume=false redoes it).
+CLAIM_RECENT_S = 10.0
 
 
 def _claim(client: MlflowClient, exp_id: str, run: Run, config_hash: str) -> None:
@@ -385,10 +389,18 @@ def _claim(client: MlflowClient, exp_id: str, run: Run, config_hash: str) -> Non
 
     time.sleep(CLAIM_SETTLE_S)
     mine = (int(run.data.tags[RUN.claim]), run.info.run_id)
-    found = client.search_runs([exp_id], filter_string=f"tags.{RUN.config_hash} = '{config_hash}' and "
-                               "attributes.status = 'RUNNING'", max_results=1000)
+    found = client.search_runs([exp_id], filter_string=f"tags.{RUN.config_hash} = '{config_hash}'",
+                               max_results=1000)
+
+    def rival(r: Run) -> bool:  # a live run of the cell, or one that finished it since this claim began
+        if r.info.run_id == run.info.run_id:
+            return False
+        if r.info.status == "FINISHED":  # a short cell can end between this one's resume check and now
+            return (r.info.end_time or 0) >= mine[0] - 1000 * CLAIM_RECENT_S
+        return r.info.status == "RUNNING" and stale_reason(r) is None
+
     rivals = sorted(((int(r.data.tags.get(RUN.claim, r.info.start_time)), r.info.run_id), r) for r in found
-                    if r.info.run_id != run.info.run_id and stale_reason(r) is None)
+                    if rival(r))
     if rivals and rivals[0][0] < mine:
         client.delete_run(run.info.run_id)
         raise Claimed(rivals[0][1])
