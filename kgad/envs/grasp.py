@@ -257,9 +257,16 @@ class GraspEnv(gym.Env):
         self._potential = (0.0, 0.0, 0.0)
         self._has_reset = True
         obs = self._observe()
-        return obs, self._info(zero_terms(), obs, False)
+        return obs, self.info(zero_terms(), obs, False)
 
     def step(self, action):
+        obs, terms, terminated, truncated, dropped = self.advance(action)
+        return obs, float(sum(terms.values())), terminated, truncated, self.info(terms, obs, dropped)
+
+    def advance(self, action) -> tuple[np.ndarray, dict[str, float], bool, bool, bool]:
+        """:meth:`step` without its ``info``: (observation, reward terms, terminated, truncated,
+        dropped). The grasp-level env runs an attempt's control steps on it and asks for the info
+        (:meth:`info`) once, at the attempt's end."""
         if not self._has_reset:
             raise RuntimeError("GraspEnv.step() called before reset()")
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(ACTION_DIM), -1.0, 1.0)
@@ -272,7 +279,7 @@ class GraspEnv(gym.Env):
         terms = self._reward(events, a)
         terminated = bool(self.task.terminated or events.dropped)
         truncated = bool(not terminated and self.task.state.steps >= self.max_episode_steps)
-        return obs, float(sum(terms.values())), terminated, truncated, self._info(terms, obs, events.dropped)
+        return obs, terms, terminated, truncated, bool(events.dropped)
 
     # -- the parts of a step -----------------------------------------------------------------------
     def _command(self, a: np.ndarray) -> None:
@@ -334,7 +341,9 @@ class GraspEnv(gym.Env):
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         return obs
 
-    def _info(self, terms: dict[str, float], obs: np.ndarray, dropped: bool) -> dict[str, Any]:
+    def info(self, terms: dict[str, float], obs: np.ndarray, dropped: bool) -> dict[str, Any]:
+        """The step's ``info``: the episode's events so far, after the step that observed ``obs``
+        with the reward ``terms`` (``dropped``: the object fell or was let go this step)."""
         st = self.task.state
         fl, fr, _ = self._forces
         return {

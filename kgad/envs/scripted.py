@@ -22,9 +22,12 @@ object ends up grasping it shallower, which the physics then judges.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from kgad.facts import GRASP_PHASES, GraspStrategy
+from kgad.sim.frames import Vec
 from kgad.sim.objects import yaw_error
 from kgad.sim.scene import TABLE_TOP
 
@@ -97,7 +100,7 @@ class ScriptedGrasp:
     def reset(self) -> None:
         self.phase = ALIGN
         self._count = 0
-        self._goal: np.ndarray = np.zeros(3)
+        self._goal: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._lift_z = 0.0
         self._ramp = 0
 
@@ -105,14 +108,17 @@ class ScriptedGrasp:
     def phase_name(self) -> str:
         return GRASP_PHASES[self.phase]
 
-    def _toward(
-        self, tcp: np.ndarray, goal: np.ndarray, grip: float, limit: float = 1.0
-    ) -> tuple[np.ndarray, float]:
-        err = goal - tcp
+    def _toward(self, tcp: Vec, goal: Vec, grip: float, limit: float = 1.0) -> tuple[np.ndarray, float]:
+        """The action that moves the TCP toward ``goal`` (the strategy's gain, clipped to ``limit``)
+        with the grip command ``grip``, and the distance to it [m]. Plain floats: it runs per step."""
+        ex, ey, ez = goal[0] - tcp[0], goal[1] - tcp[1], goal[2] - tcp[2]
+        gain, step = self.strategy.gain, self.max_delta
         a = np.zeros(5, dtype=np.float32)
-        a[:3] = np.clip(self.strategy.gain * err / self.max_delta, -limit, limit)
+        a[0] = min(max(gain * ex / step, -limit), limit)
+        a[1] = min(max(gain * ey / step, -limit), limit)
+        a[2] = min(max(gain * ez / step, -limit), limit)
         a[4] = grip
-        return a, float(np.linalg.norm(err))
+        return a, math.sqrt(ex * ex + ey * ey + ez * ez)
 
     def _slow(self) -> float:
         """Speed limit of the lift / lower phases: ramped up over ``lift_ramp`` steps."""
@@ -121,45 +127,46 @@ class ScriptedGrasp:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         st = self.strategy
-        obs = np.asarray(obs, dtype=np.float64)
-        tcp, obj = obs[0:3], obs[7:10]
-        both = obs[13] > 0.5 and obs[14] > 0.5
-        grasp = obj + np.array([0.0, 0.0, self.grasp_offset])
+        o = np.asarray(obs, dtype=np.float64).tolist()
+        tcp: Vec = (o[0], o[1], o[2])
+        obj: Vec = (o[7], o[8], o[9])
+        both = o[13] > 0.5 and o[14] > 0.5
+        grasp: Vec = (obj[0], obj[1], obj[2] + self.grasp_offset)
         if self.phase == ALIGN:
-            a, err = self._toward(tcp, grasp + np.array([0.0, 0.0, self.hover]), -1.0)
-            yaw_err = yaw_error(float(obs[12]), self.yaw_period, self.yaw_phase)
-            a[3] = np.clip(st.gain * yaw_err / self.max_yaw_delta, -1.0, 1.0)
-            if np.hypot(*(grasp[:2] - tcp[:2])) < st.tolerance and abs(yaw_err) < st.yaw_tolerance:
+            a, err = self._toward(tcp, (grasp[0], grasp[1], grasp[2] + self.hover), -1.0)
+            yaw_err = yaw_error(o[12], self.yaw_period, self.yaw_phase)
+            a[3] = min(max(st.gain * yaw_err / self.max_yaw_delta, -1.0), 1.0)
+            if math.hypot(grasp[0] - tcp[0], grasp[1] - tcp[1]) < st.tolerance and abs(yaw_err) < st.yaw_tolerance:
                 self.phase, self._count = DESCEND, 0
             return a
         if self.phase == DESCEND:
             a, err = self._toward(tcp, grasp, -1.0)
             # stalled: the palm rests on the object's top (or the tips on the table)
-            self._count = self._count + 1 if abs(float(obs[5])) < 0.005 else 0
+            self._count = self._count + 1 if abs(o[5]) < 0.005 else 0
             if err < st.tolerance or self._count >= 3:
                 self.phase, self._count = CLOSE, 0
-                self._goal = np.array([grasp[0], grasp[1], min(grasp[2], tcp[2])]) if err < st.tolerance else tcp.copy()
+                self._goal = (grasp[0], grasp[1], min(grasp[2], tcp[2])) if err < st.tolerance else tcp
             return a
         if self.phase == CLOSE:
             a, _ = self._toward(tcp, self._goal, 1.0)
             self._count = self._count + 1 if both else 0
             if self._count >= st.squeeze_steps:
                 self.phase, self._ramp = LIFT, 0
-                self._goal = self._goal + np.array([0.0, 0.0, self.lift_height + 0.01])
+                self._goal = (self._goal[0], self._goal[1], self._goal[2] + (self.lift_height + 0.01))
             return a
         if self.phase == LIFT:
             a, err = self._toward(tcp, self._goal, 1.0, self._slow())
             if err < st.tolerance and self.place_target is not None:
                 self.phase, self._ramp = CARRY, 0
-                self._goal = np.array([*self.place_target, self._goal[2]]) + np.array(
-                    [tcp[0] - obj[0], tcp[1] - obj[1], 0.0]
-                )
+                # the place target, offset by where the TCP holds the object
+                self._goal = (self.place_target[0] + (tcp[0] - obj[0]), self.place_target[1] + (tcp[1] - obj[1]),
+                              self._goal[2] + 0.0)
             return a
         if self.phase == CARRY:
             a, err = self._toward(tcp, self._goal, 1.0, self._slow())
             if err < st.tolerance:
                 self.phase, self._ramp = LOWER, 0
-                self._goal = self._goal - np.array([0.0, 0.0, self.lift_height + 0.01])
+                self._goal = (self._goal[0], self._goal[1], self._goal[2] - (self.lift_height + 0.01))
             return a
         if self.phase == LOWER:
             limit = self._slow()
@@ -174,7 +181,7 @@ class ScriptedGrasp:
             self._count += 1
             if self._count >= st.release_steps:
                 self.phase = RETREAT
-                self._goal = self._goal + np.array([0.0, 0.0, st.retreat_height])
+                self._goal = (self._goal[0], self._goal[1], self._goal[2] + st.retreat_height)
             return a
         a, _ = self._toward(tcp, self._goal, -1.0)
         return a

@@ -93,7 +93,8 @@ class GraspSkill(gym.Env):
     """One grasp attempt per step on ``make_env()``'s control-level env. See the module docstring.
 
     Args:
-        make_env: a factory of the :class:`~kgad.envs.grasp.GraspEnv` the attempts run on.
+        make_env: a factory of the :class:`~kgad.envs.grasp.GraspEnv` the attempts run on (its
+            :meth:`~kgad.envs.grasp.GraspEnv.advance` directly: a wrapper around it is bypassed).
         strategy: the grasp strategy: the sequence's settings, and the prior's choices.
         ranges: the generic ranges of the free choices.
         prior: the action is a correction to the strategy's choice (``action_prior``).
@@ -203,13 +204,15 @@ class GraspSkill(gym.Env):
         policy, choices = self.plan(action, obs)
         total, steps = 0.0, 0
         terms: dict[str, float] = {}
-        info: dict[str, Any] = {}
+        step_terms: dict[str, float] = {}
+        dropped = False
         end, phase, in_phase, close_steps = "", policy.phase, 0, self.close_steps
+        advance = self.inner.advance  # GraspEnv.step without its info: that is built once, below
         while not end:
-            obs, reward, terminated, truncated, info = self.env.step(policy(obs))
-            total += float(reward)
+            obs, step_terms, terminated, truncated, dropped = advance(policy(obs))
+            total += float(sum(step_terms.values()))
             steps += 1
-            for k, v in info["reward_terms"].items():
+            for k, v in step_terms.items():
                 terms[k] = terms.get(k, 0.0) + float(v)
             in_phase, phase = (in_phase + 1 if policy.phase == phase else 1), policy.phase
             # the planned sequence is over when the task ends, the jaws have closed on nothing, or
@@ -218,7 +221,7 @@ class GraspSkill(gym.Env):
                    else "closed_without_hold" if phase == CLOSE and in_phase >= close_steps
                    else "retreated" if phase == RETREAT and in_phase >= SETTLE_STEPS else "")
         self._obs = None  # an attempt per episode: the next one starts from a reset
-        info = {**info, "steps": steps, "reward_terms": terms, "attempt_end": end,
+        info = {**self.inner.info(step_terms, obs, dropped), "steps": steps, "reward_terms": terms, "attempt_end": end,
                 **{f"choice_{k}": v for k, v in choices.items()}}
         return obs, total, True, False, info
 
