@@ -439,6 +439,7 @@ class FloatingGripper(_Robot):
         self._dp = (0.0, 0.0, 0.0)
         self._yaw0 = 0.0
         self._dyaw = 0.0
+        self._orn: frames.Quat | None = orn  #: the orientation of every substep while the yaw holds
 
     def _com_position(self, tcp) -> tuple[float, float, float]:
         # pointing down the palm z axis is world -z at any yaw: the base lies straight above the TCP
@@ -457,6 +458,7 @@ class FloatingGripper(_Robot):
         self._dp = (0.0, 0.0, 0.0)
         self._yaw0 = float(yaw)
         self._dyaw = 0.0
+        self._orn = orn
         self.yaw = float(yaw)
 
     def command(self, tcp_position, yaw: float = 0.0) -> None:
@@ -467,6 +469,8 @@ class FloatingGripper(_Robot):
         self._yaw0 = self._yaw0 + self._dyaw
         self._dyaw = float(yaw) - self._yaw0
         self.yaw = float(yaw)
+        # the wrist holds its yaw over most control steps: its orientation is then computed once
+        self._orn = frames.down(self._yaw0) if self._dyaw == 0.0 else None
 
     def substep(self, f: float) -> None:
         """Constraint target at fraction ``f`` in (0, 1] of this control step."""
@@ -474,7 +478,7 @@ class FloatingGripper(_Robot):
         self._change(
             self.constraint,
             (p0[0] + dp[0] * f, p0[1] + dp[1] * f, p0[2] + dp[2] * f),
-            jointChildFrameOrientation=frames.down(self._yaw0 + self._dyaw * f),
+            jointChildFrameOrientation=self._orn or frames.down(self._yaw0 + self._dyaw * f),
             maxForce=FLOATING_MAX_FORCE,
         )
 
