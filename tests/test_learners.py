@@ -182,3 +182,22 @@ def test_ppo_logs_how_far_each_update_moves_the_policy_and_a_larger_rate_moves_i
 
     assert mean(large, "train/kl_approx") > 10 * mean(small, "train/kl_approx")
     assert mean(large, "train/clip_fraction") > mean(small, "train/clip_fraction")
+
+
+def test_a_target_kl_ends_an_updates_epochs_once_the_policy_has_moved_that_far():
+    """target_kl: an update stops after the first epoch whose mean approximate KL exceeds it, so
+    a rate that overshoots runs fewer epochs (train/epochs) and fewer gradient steps; without it
+    (or with a target no epoch reaches) every update runs all its epochs."""
+    overrides, _, batch = SETUPS["ppo"]
+
+    def run(target: float | None):
+        return train(PointMass, {"name": "ppo", **overrides, "lr": 3e-2, "target_kl": target}, total_frames=3 * batch,
+                     frames_per_batch=batch, seed=5, progress=False)
+
+    epochs = overrides["num_epochs"]
+    full, never, early = run(None), run(1e9), run(1e-6)
+    assert [v for _, v in full.curves["train/epochs"]] == [epochs] * 3
+    assert [v for _, v in never.curves["train/epochs"]] == [epochs] * 3
+    assert never.gradient_steps == full.gradient_steps
+    assert [v for _, v in early.curves["train/epochs"]] == [1] * 3  # every epoch moves it by more than 1e-6
+    assert early.gradient_steps == full.gradient_steps // epochs

@@ -240,10 +240,12 @@ def train_ppo(
                 group["lr"] = stats["lr"]
             with torch.no_grad():
                 data[log_prob_key] = actor.get_dist(data).log_prob(data["action"])
+            steps = epochs = 0
             for _ in range(cfg.num_epochs):
                 with torch.no_grad():
                     advantage(data)
                 buffer.extend(data.reshape(-1))
+                epoch_kl = 0.0
                 for _ in range(n_minibatches):
                     batch = buffer.sample()
                     losses = loss_module(batch)
@@ -253,10 +255,16 @@ def train_ppo(
                     nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
                     optim.step()
                     result.gradient_steps += 1
+                    steps += 1
+                    epoch_kl += losses["kl_approx"].item()
                     for key in DIAGNOSTICS:
                         if key in losses.keys():
                             sums[key] = sums.get(key, 0.0) + losses[key].item()
-            stats |= {key: total / (cfg.num_epochs * n_minibatches) for key, total in sums.items()}
+                epochs += 1
+                if cfg.target_kl is not None and epoch_kl / n_minibatches > cfg.target_kl:
+                    break  # this batch moved the policy far enough: the next batch goes on from here
+            stats |= {key: total / steps for key, total in sums.items()}
+            stats["epochs"] = float(epochs)
             collector.update_policy_weights_()
             tic = result.end_batch(stats, collected, on_batch, bar)
     bar.close()

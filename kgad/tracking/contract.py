@@ -121,7 +121,7 @@ RESULT_INDEPENDENT: tuple[str, ...] = ("tracking", "quiet", "resume", "budget.ev
 #: them) ran with: the behaviour before the option existed, so the tables group them with the new
 #: runs at that value (:func:`kgad.reports.tables.param`). A record of the past, not the schema's
 #: current default (which may change later).
-LATER_PARAMS: dict[str, str] = {"algo.anneal_lr": "False", "algo.actor_bound": "tanh"}
+LATER_PARAMS: dict[str, str] = {"algo.anneal_lr": "False", "algo.actor_bound": "tanh", "algo.target_kl": "None"}
 
 
 def result_independent(key: str) -> bool:
