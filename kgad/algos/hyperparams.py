@@ -31,7 +31,8 @@ class PPOConfig:
     #: stop an update's epochs early once an epoch's mean approximate KL from the behaviour policy
     #: exceeds this (cleanrl's and Stable-Baselines3's ``target_kl``; e.g. 0.02), or null to run
     #: every epoch (the paper's PPO). Where one update moved the policy by whole regions (the
-    #: egg's off arm, seed 3: KL 0.16 in the first updates) it bounds how far one batch can move it.
+    #: egg's off arm: KL 0.16 in the first updates, 2.5-8.6 in some later ones at budget=paper,
+    #: each followed by a dip in success) it bounds how far one batch can move it.
     target_kl: float | None = None
     minibatch_size: int = 256  #: transitions per gradient step (the paper's 256; one larger than the batch takes the whole batch).
     num_epochs: int = 4  #: passes over each collected batch.

@@ -160,7 +160,7 @@ class ScriptedGrasp:
                 self.phase, self._ramp = CARRY, 0
                 # the place target, offset by where the TCP holds the object
                 self._goal = (self.place_target[0] + (tcp[0] - obj[0]), self.place_target[1] + (tcp[1] - obj[1]),
-                              self._goal[2] + 0.0)
+                              self._goal[2])
             return a
         if self.phase == CARRY:
             a, err = self._toward(tcp, self._goal, 1.0, self._slow())
