@@ -43,6 +43,16 @@ def test_a_run_that_succeeds_ends_finished_with_a_batched_series(tmp_path):
     assert len(history) == 1500 and history[-1].value == 1499.0
 
 
+def test_a_run_shorter_than_one_system_metrics_interval_still_has_its_system_metrics(tmp_path):
+    """MLflow's monitor logs only after a whole sampling interval (10 s): a cell that ends sooner,
+    a smoke cell on a fast machine, must still get its system/* sample."""
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    with store.cell_run(uri, "exp", "cell") as run:
+        run_id = run.run_id
+    metrics = MlflowClient(uri).get_run(run_id).data.metrics
+    assert "system/cpu_utilization_percentage" in metrics and "system/system_memory_usage_megabytes" in metrics
+
+
 def test_the_run_contract_names_the_metrics_the_evaluation_logs():
     from kgad.algos.evaluation import EvalResult
 

@@ -457,7 +457,7 @@ def cell_run(uri: str, experiment: str, run_name: str, start_time: int | None = 
             if heart is not None:
                 heart.stop()
             if monitor is not None:
-                monitor.finish()
+                stop_system_metrics(monitor)
             try:
                 cell.terminate(status)
             except StoreGone as gone:
@@ -532,6 +532,18 @@ def system_metrics(run_id: str, uri: str) -> Any:
     monitor = SystemMetricsMonitor(run_id, sampling_interval=SYSTEM_METRICS_INTERVAL, tracking_uri=uri)
     monitor.start()
     return monitor
+
+
+def stop_system_metrics(monitor: Any) -> None:
+    """Stop the monitor, and log its first sample if it has logged none: MLflow's monitor logs only
+    after a whole :data:`SYSTEM_METRICS_INTERVAL`, so a cell that ends sooner (a smoke cell) would
+    otherwise have no ``system/*`` at all."""
+    monitor.finish()  # its thread has stopped: what it collected and did not log stays in its monitors
+    if getattr(monitor, "_logging_step", 1) == 0:
+        if not monitor.aggregate_metrics():
+            monitor.collect_metrics()
+        monitor.publish_metrics(monitor.aggregate_metrics())
+        monitor.mlflow_logger.flush()
 
 
 def _record_error(cell: CellRun, err: BaseException) -> None:
