@@ -540,10 +540,13 @@ def stop_system_metrics(monitor: Any) -> None:
     otherwise have no ``system/*`` at all."""
     monitor.finish()  # its thread has stopped: what it collected and did not log stays in its monitors
     if getattr(monitor, "_logging_step", 1) == 0:
-        if not monitor.aggregate_metrics():
-            monitor.collect_metrics()
-        monitor.publish_metrics(monitor.aggregate_metrics())
-        monitor.mlflow_logger.flush()
+        try:
+            if not monitor.aggregate_metrics():
+                monitor.collect_metrics()
+            monitor.publish_metrics(monitor.aggregate_metrics())
+            monitor.mlflow_logger.flush()
+        except Exception:  # noqa: BLE001 - best effort, as MLflow's own: a store that is gone says so elsewhere
+            pass
 
 
 def _record_error(cell: CellRun, err: BaseException) -> None:
