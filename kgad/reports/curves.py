@@ -26,6 +26,7 @@ import argparse
 import json
 import math
 import sys
+import textwrap
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -233,11 +234,15 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
     import matplotlib.pyplot as plt
 
     tasks = sorted({a.group[RUN.task] for a in table})
-    fig, axes = plt.subplots(2, max(1, len(tasks)), figsize=(4.2 * max(1, len(tasks)), 6), squeeze=False)
+    arms_per_task = max((sum(a.group[RUN.task] == t for a in table) for t in tasks), default=1)
+    # room below the plots for each column's legend (an arm's label wraps onto two or three lines)
+    height = 6.0 + 0.45 * arms_per_task
+    fig, axes = plt.subplots(2, max(1, len(tasks)), figsize=(4.8 * max(1, len(tasks)), height), squeeze=False)
     for col, task in enumerate(tasks):
         for arm in (a for a in table if a.group[RUN.task] == task):
             extra = "".join(f", {setting_text(k, v)}" for k, v in arm.settings.items())
-            label = f"{arm.group[RUN.algo]} kg_prior={arm.group[RUN.kg_prior]} ({arm.group[RUN.budget]}{extra}, {len(arm.curves)} seed(s))"
+            label = textwrap.fill(f"{arm.group[RUN.algo]} kg_prior={arm.group[RUN.kg_prior]} "
+                                  f"({arm.group[RUN.budget]}{extra}, {len(arm.curves)} seed(s))", width=52)
             for row, attr in ((0, "success"), (1, "reward")):
                 steps, ys = arm.at_shared_steps(attr)
                 mean = ys.mean(axis=0)
@@ -253,7 +258,7 @@ def figure(table: list[Arm], path: Path, title: str) -> Path:
             axes[row][col].set_xlabel("training attempts")
             axes[row][col].set_xlim(left=0)
             axes[row][col].grid(alpha=0.3)
-        axes[0][col].legend(fontsize=7)
+        axes[1][col].legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2))  # below, off the curves
     from kgad.reports.figures import save
 
     return save(fig, path, title)
