@@ -147,3 +147,21 @@ def test_seeds_train_each_into_its_folder_the_default_is_the_median_by_dev_and_e
     assert "F1 over 3 seeds (mean ± std)" in head and head.count("|") == 10
     with pytest.raises(SystemExit, match="distinct seeds"):
         pipeline.train_seeds(tmp_path, pipeline.CORPORA, (1, 1), only=("gazetteer",), quiet=True)
+
+
+def test_training_keeps_the_best_dev_epochs_weights_and_records_every_epochs_dev_f1():
+    from kgad.extract.training import Progress, best_of
+
+    net = torch.nn.Linear(1, 1, bias=False)
+    scores = iter([0.5, 0.6, 0.55, 0.58])
+    ran: list[int] = []
+
+    def epoch() -> float:
+        ran.append(len(ran) + 1)
+        with torch.no_grad():
+            net.weight.fill_(float(len(ran)))  # the weights remember which epoch wrote them
+        return 0.0
+
+    result = best_of(net, 4, epoch, lambda: next(scores), Progress("t", 4, quiet=True))
+    assert ran == [1, 2, 3, 4] and result["best_epoch"] == 2 and result["dev_f1"] == 0.6
+    assert result["dev_curve"] == [0.5, 0.6, 0.55, 0.58] and net.weight.item() == 2.0

@@ -29,17 +29,19 @@ class Progress:
 
 
 def best_of(net: nn.Module, epochs: int, epoch: Callable[[], float], dev_f1: Callable[[], float],
-            progress: Progress) -> dict[str, float]:
+            progress: Progress) -> dict[str, Any]:
     """Run ``epochs`` epochs; after each, score the dev split and keep the weights of the best
-    epoch (early stopping on dev F1, as the field does). Returns the best epoch and its score."""
-    best, best_epoch, state = -1.0, 0, None
+    epoch (early stopping on dev F1, as the field does). Returns the best epoch, its score and the
+    dev F1 after each epoch (``dev_curve``, kept in the manifest)."""
+    best, best_epoch, state, curve = -1.0, 0, None, []
     for n in range(1, epochs + 1):
         loss = epoch()
         f1 = dev_f1()
+        curve.append(round(f1, 4))
         if f1 > best:
             best, best_epoch, state = f1, n, copy.deepcopy(net.state_dict())
         progress.note(epoch=n, loss=loss, dev_f1=f1, best=best)
     if state is not None:
         net.load_state_dict(state)
     progress.close()
-    return {"best_epoch": float(best_epoch), "dev_f1": best}
+    return {"best_epoch": float(best_epoch), "dev_f1": best, "dev_curve": curve}
