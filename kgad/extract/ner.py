@@ -204,7 +204,7 @@ class NeuralTagger:
             out.extend([TAGS[j] for j in seq] for seq in self.net.crf.decode(emissions, mask=mask))
         return out
 
-    def fit(self, train: Tagged, dev: Tagged, score: Any, progress: Progress) -> dict[str, float]:
+    def fit(self, train: Tagged, dev: Tagged, score: Any, progress: Progress) -> dict[str, Any]:
         """Train for ``cfg.epochs``, keeping the weights of the epoch with the best dev score."""
         cfg = self.net.cfg
         rng = random.Random(cfg.seed)

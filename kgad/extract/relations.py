@@ -329,7 +329,7 @@ class NeuralRelations:
         n = len(train) if cfg.none_ratio <= 0 else min(len(train), related + int(cfg.none_ratio * related))
         return cfg.epochs * ((n + cfg.batch - 1) // cfg.batch)
 
-    def fit(self, train: list[Example], dev: list[Example], score: Any, progress: Progress) -> dict[str, float]:
+    def fit(self, train: list[Example], dev: list[Example], score: Any, progress: Progress) -> dict[str, Any]:
         cfg = self.net.cfg
         rng = random.Random(cfg.seed)
         torch.manual_seed(cfg.seed)
